@@ -1,0 +1,66 @@
+cmake_minimum_required(VERSION 3.18)
+project(neurospike LANGUAGES CXX VERSION 0.1.0)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(NEUROSPIKE_WERROR "Treat warnings in neurospike's own code as errors" OFF)
+option(NEUROSPIKE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(NEUROSPIKE_BUILD_TESTS "Build the C++ tests (default: only outside scikit-build-core)" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+# The engine: a static, position-independent library with hidden symbols, linked both into
+# the Python module and into the C++ tests so that both exercise the same code.
+add_library(neurospike_core STATIC
+  cpp/src/system.cpp
+  cpp/src/roots.cpp
+  cpp/src/flow.cpp
+  cpp/src/simulator.cpp
+  cpp/src/sample.cpp
+)
+target_include_directories(neurospike_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
+target_link_libraries(neurospike_core PUBLIC Eigen3::Eigen Threads::Threads)
+set_target_properties(neurospike_core PROPERTIES
+  POSITION_INDEPENDENT_CODE ON
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+target_compile_options(neurospike_core PRIVATE -Wall -Wextra -Wconversion -Wshadow
+  $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
+if(NEUROSPIKE_SANITIZE)
+  target_compile_options(neurospike_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=all)
+  target_link_options(neurospike_core PUBLIC -fsanitize=address,undefined)
+endif()
+
+if(DEFINED SKBUILD)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(neurospike_cpp
+    cpp/bindings/module.cpp
+    cpp/bindings/bind_system.cpp
+    cpp/bindings/bind_simulator.cpp
+  )
+  target_link_libraries(neurospike_cpp PRIVATE neurospike_core)
+  target_compile_options(neurospike_cpp PRIVATE -Wall -Wextra)
+  target_compile_definitions(neurospike_cpp PRIVATE NEUROSPIKE_VERSION="${PROJECT_VERSION}")
+  install(TARGETS neurospike_cpp DESTINATION .)
+  install(DIRECTORY python/neurospike_cpp-stubs DESTINATION . OPTIONAL)
+elseif(NEUROSPIKE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_executable(neurospike_tests
+    tests/cpp/test_roots.cpp
+    tests/cpp/test_flow.cpp
+    tests/cpp/test_simulator.cpp
+  )
+  target_link_libraries(neurospike_tests PRIVATE neurospike_core GTest::gtest GTest::gtest_main)
+  target_compile_options(neurospike_tests PRIVATE -Wall -Wextra $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
+  include(GoogleTest)
+  gtest_discover_tests(neurospike_tests DISCOVERY_TIMEOUT 60)
+endif()

@@ -1,0 +1,173 @@
+// Bindings of the simulator, its logs and the arc sampler. Long calls release the GIL.
+#include "neurospike/sample.hpp"
+#include "neurospike/simulator.hpp"
+
+#include <pybind11/eigen.h>
+#include <pybind11/native_enum.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstring>
+
+namespace py = pybind11;
+using namespace neurospike;
+
+namespace {
+
+template <typename T>
+py::array_t<T> to_array(const std::vector<T>& v) {
+  py::array_t<T> a(static_cast<py::ssize_t>(v.size()));
+  if (!v.empty()) std::memcpy(a.mutable_data(), v.data(), v.size() * sizeof(T));
+  return a;
+}
+
+template <typename T>
+py::array_t<T> to_matrix(const std::vector<T>& v, py::ssize_t cols) {
+  const py::ssize_t rows = cols > 0 ? static_cast<py::ssize_t>(v.size()) / cols : 0;
+  py::array_t<T> a({rows, cols});
+  if (!v.empty()) std::memcpy(a.mutable_data(), v.data(), v.size() * sizeof(T));
+  return a;
+}
+
+py::dict take_spikes(Simulator& sim) {
+  SpikeLog& log = sim.spikes();
+  py::dict d;
+  d["time"] = to_array(log.time);
+  d["pair"] = to_array(log.pair);
+  d["neuron"] = to_array(log.neuron);
+  d["jump"] = to_array(log.jump);
+  d["z_before"] = to_matrix(log.z_before, static_cast<py::ssize_t>(sim.flow().dim()));
+  log.clear();
+  return d;
+}
+
+py::dict take_segments(Simulator& sim) {
+  SegmentLog& log = sim.segments();
+  py::dict d;
+  d["time"] = to_array(log.time);
+  d["z"] = to_matrix(log.z, static_cast<py::ssize_t>(sim.flow().dim()));
+  d["sign"] = to_matrix(log.sign, static_cast<py::ssize_t>(sim.flow().watched().size()));
+  log.clear();
+  return d;
+}
+
+}  // namespace
+
+void bind_simulator(py::module_& m) {
+  py::native_enum<Termination>(m, "Termination", "enum.Enum", "Why a simulation stopped.")
+      .value("RUNNING", Termination::Running, "not stopped: can be advanced further")
+      .value("T_FINAL", Termination::TFinal, "t_final reached")
+      .value("MAX_JUMPS", Termination::MaxJumps, "max_jumps jumps made")
+      .value("STATE_BOUND", Termination::StateBound, "max |x_i| exceeded state_bound")
+      .value("NON_FINITE", Termination::NonFinite, "the state overflowed")
+      .value("INTERRUPTED", Termination::Interrupted, "interrupted (Ctrl-C); events so far kept")
+      .finalize();
+
+  py::class_<Simulator>(m, "Simulator", R"doc(
+The hybrid arc of a System, advanced incrementally with exact event timing.
+
+The augmented state is z = [x; xi (pair-major, neuron 1 then 2); c] where c (present only
+with signals) is the time since the current signal piece began.
+)doc")
+      .def(py::init([](const System& system, const Eigen::VectorXd& initial_state,
+                       const Eigen::MatrixXd& initial_potentials, double t_final,
+                       long long max_jumps, double state_bound, bool record,
+                       double window_start) {
+             Options o;
+             o.t_final = t_final;
+             o.max_jumps = max_jumps;
+             o.state_bound = state_bound;
+             o.record = record;
+             return std::make_unique<Simulator>(system, initial_state, initial_potentials, o,
+                                                window_start);
+           }),
+           py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
+           py::kw_only(), py::arg("t_final"), py::arg("max_jumps"),
+           py::arg("state_bound") = std::numeric_limits<double>::infinity(),
+           py::arg("record") = true, py::arg("window_start") = 0.0,
+           "initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; "
+           "state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and "
+           "flow segments; window_start begins the window of the steady-state metrics.")
+      .def(
+          "advance_to",
+          [](Simulator& sim, double t) {
+            bool interrupted = false;
+            Termination r;
+            {
+              py::gil_scoped_release release;
+              r = sim.advance_to(t, [&interrupted]() {
+                py::gil_scoped_acquire acquire;
+                if (PyErr_CheckSignals() != 0) {
+                  PyErr_Clear();  // the run reports INTERRUPTED and keeps its events
+                  interrupted = true;
+                }
+                return interrupted;
+              });
+            }
+            return r;
+          },
+          py::arg("t"),
+          "Advance to min(t, t_final) or until the run terminates; returns the termination "
+          "(RUNNING if t was reached before t_final). Releases the GIL; Ctrl-C stops promptly.")
+      .def("take_spikes", &take_spikes,
+           "Spikes recorded since the last call, as a dict of arrays (time, pair, neuron, jump, "
+           "z_before (N, dim)); clears them from the simulator.")
+      .def("take_segments", &take_segments,
+           "Flow segment starts recorded since the last call (time, z (S, dim), sign (S, "
+           "watched)); clears them from the simulator.")
+      .def_property_readonly("time", &Simulator::time)
+      .def_property_readonly("jumps", &Simulator::jumps)
+      .def_property_readonly("steps", &Simulator::steps)
+      .def_property_readonly("termination", &Simulator::termination)
+      .def_property_readonly("state", &Simulator::state)
+      .def_property_readonly("potentials", &Simulator::potentials)
+      .def_property_readonly("augmented_state", &Simulator::augmented_state)
+      .def_property_readonly("dim", [](const Simulator& s) { return s.flow().dim(); })
+      .def_property_readonly("watched", [](const Simulator& s) { return s.flow().watched(); })
+      .def_property_readonly(
+          "metrics",
+          [](const Simulator& s) {
+            const Metrics& mt = s.metrics();
+            py::dict d;
+            d["spikes"] = mt.spikes;
+            d["last_spike_time"] = mt.last_spike_time;
+            d["min_isi"] = mt.min_isi;
+            d["min_isi_window"] = mt.min_isi_window;
+            d["max_abs_x_window"] = mt.max_abs_x_window;
+            d["max_abs_y_window"] = mt.max_abs_y_window;
+            d["window_start"] = mt.window_start;
+            return d;
+          },
+          "Running summaries (kept even with record=False).");
+
+  m.def(
+      "sample_arc",
+      [](const System& system, std::vector<double> segment_time,
+         const Eigen::Ref<const RowMatrix>& segment_z,
+         py::array_t<std::int8_t, py::array::c_style | py::array::forcecast> segment_sign,
+         double t_end, const Eigen::Ref<const Eigen::VectorXd>& times) {
+        SegmentLog log;
+        log.time = std::move(segment_time);
+        log.z.assign(segment_z.data(), segment_z.data() + segment_z.size());
+        log.sign.assign(segment_sign.data(), segment_sign.data() + segment_sign.size());
+        if (static_cast<std::size_t>(segment_z.rows()) != log.time.size())
+          throw std::invalid_argument("segment_z must have one row per segment time");
+        Samples s;
+        {
+          py::gil_scoped_release release;
+          s = sample_arc(system, log, t_end, times);
+        }
+        py::dict d;
+        d["states"] = s.states;
+        d["potentials"] = s.potentials;
+        d["outputs"] = s.outputs;
+        d["true_outputs"] = s.true_outputs;
+        return d;
+      },
+      py::arg("system"), py::arg("segment_time"), py::arg("segment_z"), py::arg("segment_sign"),
+      py::arg("t_end"), py::arg("times"),
+      "Exact values at `times` of an arc recorded by Simulator (its segments): a dict of "
+      "(T, n) states, (T, 2K) potentials, (T, p) measured and true outputs. Post-jump values "
+      "at jump instants.");
+}

@@ -1,0 +1,100 @@
+// The flow between jumps as a rigorous Taylor model of the augmented linear system.
+#pragma once
+
+#include "neurospike/roots.hpp"
+#include "neurospike/system.hpp"
+
+#include <Eigen/Dense>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+namespace neurospike {
+
+// Layout of the augmented state z used by the engine:
+//   z = [x (n); xi (2K, pair-major: xi_{0,1}, xi_{0,2}, xi_{1,1}, ...); c (1 if signals)]
+// where c is the time since the current signal piece began, so that on a piece
+// v(t) = v0 + v1 c and w(t) = w0 + w1 c and the whole flow is linear:
+//   x'  = A x + E (v0 + v1 c),   c' = 1,
+//   xi' = -mu xi + s max(0, s y)  with y = C x + w0 + w1 c, s the sign of y on the flow.
+// While the sign s_o of every watched output is fixed (the "pattern") this is z' = M z + b,
+// and on a step of length h, z(t + h tau) = sum_m K_m tau^m + tail with
+// K_m = (h M)^m z / m! (affine terms folded in). With theta = h ||M||_inf <= 1 the tail after
+// order p is at most ||K_p|| theta / (p + 1 - theta), a rigorous bound the event search uses.
+class Flow {
+ public:
+  explicit Flow(const System& system);
+
+  const System& system() const { return *sys_; }
+  Eigen::Index dim() const { return dim_; }
+  Eigen::Index nstates() const { return n_; }
+  // Watched outputs: the distinct rows of C some pair listens to, in first-use order.
+  const std::vector<int>& watched() const { return watched_; }
+  // For pair k, the index into watched() of its output.
+  int watched_index(Eigen::Index k) const { return pair_watch_[static_cast<std::size_t>(k)]; }
+
+  // Set the signal values on the piece that starts at time t (no-op without signals).
+  void set_piece(double t);
+  // Largest step with h ||M||_inf <= 1 on the current piece (infinity if M is zero).
+  double max_step() const { return max_step_; }
+
+  // Expand the exogenous part (x and c) of z over a step of length h and the watched outputs;
+  // determine the sign of each watched output just after the start (first significant Taylor
+  // coefficient) into `sign` and the order of its zero at the start into `zero_order`.
+  void expand_outputs(const double* z, double h);
+  // Expand the potentials for the given pattern (sign per watched output). Call after
+  // expand_outputs; completes K and the tail bound.
+  void expand_potentials(const std::int8_t* sign);
+
+  const std::int8_t* signs() const { return sign_.data(); }
+  int zero_order(int w) const { return zero_order_[static_cast<std::size_t>(w)]; }
+  int order() const { return order_; }
+  double tail() const { return tail_; }
+  // False if the expansion overflowed (the state is too large to represent its flow).
+  bool finite() const { return std::isfinite(tail_) && K_.leftCols(order_ + 1).allFinite() && Y_.topRows(order_ + 1).allFinite(); }
+  const double* coeff(int m) const { return K_.data() + static_cast<Eigen::Index>(m) * dim_; }
+  // Taylor coefficients of watched output w (measured y, noise included).
+  const double* output_coeff(int w) const {
+    return Y_.data() + static_cast<Eigen::Index>(w) * (kMaxOrder + 1);
+  }
+  // Enclosure radius of output w's polynomial (tail plus rounding).
+  double output_radius(int w) const { return yrad_[static_cast<std::size_t>(w)]; }
+  // Rounding level of coefficient m of output w, below which it counts as zero.
+  double output_noise(int w, int m) const;
+
+  // z(t + h tau) from the current expansion.
+  void evaluate(double tau, double* z) const;
+
+  // Propagate z over dt >= 0 with the pattern held fixed (no event search): sampling.
+  void propagate(double* z, const std::int8_t* sign, double dt);
+
+  // Measured outputs y = C x + w at the current piece, given z.
+  void outputs(const double* z, double* y) const;
+
+ private:
+  const System* sys_;
+  Eigen::Index n_, K_pairs_, dim_;
+  bool signals_;
+  std::vector<int> watched_, pair_watch_;
+  Eigen::MatrixXd Cw_;  // watched rows of C
+  Eigen::VectorXd ev0_, ev1_, w0_, w1_;  // E v0, E v1 (n); w0, w1 (all outputs)
+  Eigen::VectorXd v0_, v1_;
+  double piece_start_ = 0.0;
+  double normA_ = 0.0, max_step_ = 0.0;
+  std::vector<double> row_norm_C_;  // ||C_o||_1 for watched rows
+  // Expansion workspace
+  Eigen::MatrixXd K_;  // dim x (kMaxOrder + 1), column m = K_m
+  Eigen::MatrixXd Y_;  // (kMaxOrder + 1) x watched, column w = output w's coefficients
+  std::vector<double> xmag_;  // rigorous magnitude bound of |K_m[x]|
+  std::vector<std::int8_t> sign_;
+  std::vector<int> zero_order_;
+  std::vector<double> yrad_;
+  int order_x_ = 0, order_ = 0;
+  double h_ = 0.0, tail_ = 0.0, theta_ = 0.0, x_tail_ = 0.0;
+  std::vector<double> scratch_;
+
+  void extend_x(int m);
+};
+
+}  // namespace neurospike

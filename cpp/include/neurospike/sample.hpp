@@ -1,0 +1,27 @@
+// Exact values of a recorded hybrid arc at arbitrary times, from its flow segments.
+#pragma once
+
+#include "neurospike/simulator.hpp"
+#include "neurospike/system.hpp"
+
+#include <Eigen/Dense>
+
+namespace neurospike {
+
+// Row-major (samples x columns) so that numpy receives C-contiguous arrays.
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct Samples {
+  RowMatrix states;         // (T, n)
+  RowMatrix potentials;     // (T, 2K), pair-major
+  RowMatrix outputs;        // (T, p) measured: C x + w
+  RowMatrix true_outputs;   // (T, p) C x
+};
+
+// Values at `times` (any order, each within [segments.time[0], t_end]) of the arc whose
+// segments were recorded by a Simulator on `system`. At a jump instant the post-jump value is
+// returned. Throws std::invalid_argument for times outside the recorded range or NaN.
+Samples sample_arc(const System& system, const SegmentLog& segments, double t_end,
+                   const Eigen::Ref<const Eigen::VectorXd>& times);
+
+}  // namespace neurospike

@@ -1,0 +1,122 @@
+// The hybrid arc, advanced event by event with exact (closed-form) flows and event times.
+#pragma once
+
+#include "neurospike/flow.hpp"
+#include "neurospike/system.hpp"
+
+#include <Eigen/Dense>
+
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <vector>
+
+namespace neurospike {
+
+// Why a simulation stopped. Running means it can be advanced further.
+enum class Termination : int {
+  Running = 0,
+  TFinal = 1,       // t_final reached
+  MaxJumps = 2,     // max_jumps jumps made
+  StateBound = 3,   // max |x_i| exceeded state_bound
+  NonFinite = 4,    // the state overflowed
+  Interrupted = 5,  // the caller's interrupt check asked to stop
+};
+
+const char* to_string(Termination t);
+
+struct Options {
+  double t_final = 1.0;
+  long long max_jumps = std::numeric_limits<long long>::max();
+  double state_bound = std::numeric_limits<double>::infinity();
+  bool record = true;  // keep spikes and flow segments (needed to sample the arc afterwards)
+};
+
+// Columnar logs, appended as the arc grows; the caller may take and clear them.
+struct SpikeLog {
+  std::vector<double> time;
+  std::vector<int> pair;
+  std::vector<int> neuron;  // 1 or 2
+  std::vector<long long> jump;  // j after the jump (1 for the first spike)
+  std::vector<double> z_before;  // augmented state just before, dim() values per spike
+  std::size_t size() const { return time.size(); }
+  void clear();
+};
+
+// Starts of flow segments: after every instant with jumps, every output sign switch and every
+// signal breakpoint. Between consecutive starts the flow is one fixed linear flow, so the
+// arc can be reconstructed exactly anywhere from them.
+struct SegmentLog {
+  std::vector<double> time;
+  std::vector<double> z;         // dim() values per segment
+  std::vector<std::int8_t> sign; // watched().size() values per segment
+  std::size_t size() const { return time.size(); }
+  void clear();
+};
+
+// Running summaries kept whatever `record` says, so that long runs need no event log.
+struct Metrics {
+  long long spikes = 0;
+  double last_spike_time = std::numeric_limits<double>::quiet_NaN();
+  double min_isi = std::numeric_limits<double>::infinity();  // over the whole run
+  double min_isi_window = std::numeric_limits<double>::infinity();  // later spike >= window_start
+  double max_abs_x_window = 0.0;  // max |x_i| over t >= window_start (jump sides and step ends)
+  double max_abs_y_window = 0.0;
+  double window_start = 0.0;
+};
+
+class Simulator {
+ public:
+  // x0: (n,); xi0: (K, 2) initial potentials (>= 0). The system is validated and copied.
+  Simulator(const System& system, const Eigen::VectorXd& x0, const Eigen::MatrixXd& xi0,
+            const Options& options, double window_start = 0.0);
+  // The flow keeps a pointer to the owned system.
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  // Advance the arc to min(t, t_final). `interrupted` is polled every few thousand steps; when
+  // it returns true the run stops with Termination::Interrupted, keeping everything so far.
+  Termination advance_to(double t, const std::function<bool()>& interrupted = {});
+
+  double time() const { return t_hi_; }
+  long long jumps() const { return j_; }
+  Termination termination() const { return term_; }
+  const System& system() const { return sys_; }
+  const Flow& flow() const { return flow_; }
+  const Options& options() const { return opt_; }
+  const Metrics& metrics() const { return metrics_; }
+  // Augmented state z = [x; xi; c] (see flow.hpp).
+  const Eigen::VectorXd& augmented_state() const { return z_; }
+  Eigen::VectorXd state() const { return z_.head(sys_.nstates()); }
+  Eigen::MatrixXd potentials() const;  // (K, 2)
+  long long steps() const { return steps_; }
+
+  SpikeLog& spikes() { return spikes_; }
+  SegmentLog& segments() { return segments_; }
+
+ private:
+  System sys_;
+  Flow flow_;
+  Options opt_;
+  Eigen::VectorXd z_, z_next_;
+  double t_hi_ = 0.0, t_lo_ = 0.0;  // time as an unevaluated double-double sum
+  long long j_ = 0;
+  long long steps_ = 0;
+  Termination term_ = Termination::Running;
+  std::vector<std::int8_t> pattern_;
+  bool segment_due_ = true;
+  double next_break_ = std::numeric_limits<double>::infinity();
+  std::vector<char> must_fire_;
+  std::vector<double> cand_;  // per potential: zero found in this step (tau), or > 1
+  SpikeLog spikes_;
+  SegmentLog segments_;
+  Metrics metrics_;
+
+  bool fire_ready();  // fire every neuron at/above threshold now; false if max_jumps hit
+  void advance_time(double dt);
+  void update_next_break();
+  bool check_state();  // false (and termination set) if bound exceeded or not finite
+  void note_state_for_metrics();
+};
+
+}  // namespace neurospike

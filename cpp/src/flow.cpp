@@ -1,0 +1,260 @@
+#include "neurospike/flow.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace neurospike {
+
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+// A Taylor coefficient below this fraction of the largest one no longer changes a sum in
+// double precision; the expansion stops there and the rest goes into the tail bound.
+constexpr double kNegligible = 0x1p-57;
+// Coefficients of a watched output smaller than this many ulps of the magnitudes that were
+// summed to form them are rounding noise: the output is treated as vanishing to that order.
+constexpr double kSignificance = 64.0 * kEps;
+
+double inf_norm(const double* v, Eigen::Index n) {
+  double s = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) s = std::max(s, std::abs(v[i]));
+  return s;
+}
+
+}  // namespace
+
+Flow::Flow(const System& system)
+    : sys_(&system),
+      n_(system.nstates()),
+      K_pairs_(system.npairs()),
+      signals_(system.has_signals()) {
+  dim_ = n_ + 2 * K_pairs_ + (signals_ ? 1 : 0);
+  for (const NeuronPair& p : system.pairs) {
+    auto it = std::find(watched_.begin(), watched_.end(), p.output);
+    if (it == watched_.end()) {
+      pair_watch_.push_back(static_cast<int>(watched_.size()));
+      watched_.push_back(p.output);
+    } else {
+      pair_watch_.push_back(static_cast<int>(it - watched_.begin()));
+    }
+  }
+  const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
+  Cw_.resize(nw, n_);
+  row_norm_C_.resize(static_cast<std::size_t>(nw));
+  for (Eigen::Index w = 0; w < nw; ++w) {
+    Cw_.row(w) = system.C.row(watched_[static_cast<std::size_t>(w)]);
+    row_norm_C_[static_cast<std::size_t>(w)] = Cw_.row(w).cwiseAbs().sum();
+  }
+  normA_ = system.A.cwiseAbs().rowwise().sum().maxCoeff();
+  ev0_ = Eigen::VectorXd::Zero(n_);
+  ev1_ = Eigen::VectorXd::Zero(n_);
+  w0_ = Eigen::VectorXd::Zero(system.C.rows());
+  w1_ = Eigen::VectorXd::Zero(system.C.rows());
+  v0_ = Eigen::VectorXd::Zero(system.disturbance.channels());
+  v1_ = Eigen::VectorXd::Zero(system.disturbance.channels());
+  K_.setZero(dim_, kMaxOrder + 1);
+  Y_.setZero(kMaxOrder + 1, nw);
+  xmag_.assign(kMaxOrder + 1, 0.0);
+  sign_.assign(static_cast<std::size_t>(nw), 0);
+  zero_order_.assign(static_cast<std::size_t>(nw), -1);
+  yrad_.assign(static_cast<std::size_t>(nw), 0.0);
+  scratch_.assign(static_cast<std::size_t>(n_), 0.0);
+  set_piece(0.0);
+}
+
+void Flow::set_piece(double t) {
+  piece_start_ = t;
+  if (signals_) {
+    if (!sys_->disturbance.empty()) {
+      sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v0_, v1_);
+      ev0_.noalias() = sys_->E * v0_;
+      ev1_.noalias() = sys_->E * v1_;
+    }
+    if (!sys_->noise.empty()) sys_->noise.value_and_slope(sys_->noise.piece(t), t, w0_, w1_);
+  }
+  // ||M||_inf of the augmented matrix [M b; 0 0], row by row.
+  double norm = 0.0;
+  for (Eigen::Index i = 0; i < n_; ++i)
+    norm = std::max(norm, sys_->A.row(i).cwiseAbs().sum() + std::abs(ev0_[i]) + std::abs(ev1_[i]));
+  for (Eigen::Index k = 0; k < K_pairs_; ++k) {
+    const NeuronPair& p = sys_->pairs[static_cast<std::size_t>(k)];
+    const int o = p.output;
+    const double yrow = row_norm_C_[static_cast<std::size_t>(pair_watch_[static_cast<std::size_t>(k)])] +
+                        std::abs(w0_[o]) + std::abs(w1_[o]);
+    norm = std::max(norm, std::max(p.mu[0], p.mu[1]) + yrow);
+  }
+  if (signals_) norm = std::max(norm, 1.0);
+  max_step_ = norm > 0.0 ? 1.0 / norm : std::numeric_limits<double>::infinity();
+}
+
+double Flow::output_noise(int w, int m) const {
+  const int o = watched_[static_cast<std::size_t>(w)];
+  double mag = row_norm_C_[static_cast<std::size_t>(w)] * xmag_[static_cast<std::size_t>(m)];
+  if (signals_) {
+    if (m == 0) mag += std::abs(w0_[o]) + std::abs(w1_[o] * K_(dim_ - 1, 0));
+    if (m == 1) mag += std::abs(w1_[o]) * h_;
+  }
+  return kSignificance * mag;
+}
+
+void Flow::extend_x(int m) {
+  // K_m[x] = (h/m) (A K_{m-1}[x] + affine terms), the affine terms only at orders 1 and 2.
+  const double hm = h_ / m;
+  const double* prev = coeff(m - 1);
+  double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_;
+  const Eigen::MatrixXd& A = sys_->A;
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    double s = 0.0;
+    for (Eigen::Index j = 0; j < n_; ++j) s += A(i, j) * prev[j];
+    scratch_[static_cast<std::size_t>(i)] = s;
+  }
+  double extra_mag = 0.0;
+  if (signals_) {
+    const double c_prev = prev[dim_ - 1];
+    if (m == 1) {
+      for (Eigen::Index i = 0; i < n_; ++i)
+        scratch_[static_cast<std::size_t>(i)] += ev0_[i] + ev1_[i] * c_prev;
+      extra_mag = ev0_.cwiseAbs().maxCoeff() + ev1_.cwiseAbs().maxCoeff() * std::abs(c_prev);
+    } else if (m == 2) {
+      for (Eigen::Index i = 0; i < n_; ++i) scratch_[static_cast<std::size_t>(i)] += ev1_[i] * c_prev;
+      extra_mag = ev1_.cwiseAbs().maxCoeff() * std::abs(c_prev);
+    }
+    cur[dim_ - 1] = (m == 1) ? h_ : 0.0;
+  }
+  for (Eigen::Index i = 0; i < n_; ++i) cur[i] = hm * scratch_[static_cast<std::size_t>(i)];
+  xmag_[static_cast<std::size_t>(m)] =
+      hm * (normA_ * xmag_[static_cast<std::size_t>(m - 1)] + extra_mag);
+  // Watched outputs at this order.
+  const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
+  for (Eigen::Index w = 0; w < nw; ++w) {
+    double y = 0.0;
+    for (Eigen::Index j = 0; j < n_; ++j) y += Cw_(w, j) * cur[j];
+    if (signals_ && m == 1) y += w1_[watched_[static_cast<std::size_t>(w)]] * h_;
+    Y_(m, w) = y;
+  }
+}
+
+void Flow::expand_outputs(const double* z, double h) {
+  h_ = h;
+  double norm = (max_step_ == std::numeric_limits<double>::infinity()) ? 0.0 : 1.0 / max_step_;
+  theta_ = h * norm;
+  double* k0 = K_.data();
+  std::copy(z, z + dim_, k0);
+  xmag_[0] = inf_norm(z, n_);
+  const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
+  for (Eigen::Index w = 0; w < nw; ++w) {
+    const int o = watched_[static_cast<std::size_t>(w)];
+    double y = 0.0;
+    for (Eigen::Index j = 0; j < n_; ++j) y += Cw_(w, j) * z[j];
+    if (signals_) y += w0_[o] + w1_[o] * z[dim_ - 1];
+    Y_(0, w) = y;
+  }
+  double peak = inf_norm(z, n_);
+  const int min_order = signals_ ? 3 : 1;
+  int m = 1;
+  for (; m <= kMaxOrder; ++m) {
+    extend_x(m);
+    const double size = inf_norm(coeff(m), n_);
+    peak = std::max(peak, size);
+    if (m >= min_order && size <= kNegligible * peak) break;
+  }
+  order_x_ = std::min(m, kMaxOrder);
+  for (Eigen::Index w = 0; w < nw; ++w) {
+    std::int8_t s = 0;
+    int k = -1;
+    for (int q = 0; q <= order_x_; ++q) {
+      const double c = Y_(q, w);
+      if (std::abs(c) > output_noise(static_cast<int>(w), q)) {
+        s = c > 0 ? 1 : -1;
+        k = q;
+        break;
+      }
+    }
+    sign_[static_cast<std::size_t>(w)] = s;
+    zero_order_[static_cast<std::size_t>(w)] = k;
+  }
+}
+
+void Flow::expand_potentials(const std::int8_t* sign) {
+  const Eigen::Index nxi = 2 * K_pairs_;
+  double* k0 = K_.data();
+  double peak = 0.0;
+  for (Eigen::Index i = 0; i < nxi; ++i) peak = std::max(peak, std::abs(k0[n_ + i]));
+  // Drive of each potential: +y for neuron 1 while y > 0, -y for neuron 2 while y < 0.
+  double drive[2 * 64];
+  std::vector<double> drive_big;
+  double* dr = drive;
+  if (nxi > 128) {
+    drive_big.assign(static_cast<std::size_t>(nxi), 0.0);
+    dr = drive_big.data();
+  }
+  for (Eigen::Index k = 0; k < K_pairs_; ++k) {
+    const std::int8_t s = sign[pair_watch_[static_cast<std::size_t>(k)]];
+    dr[2 * k] = (s > 0) ? 1.0 : 0.0;
+    dr[2 * k + 1] = (s < 0) ? -1.0 : 0.0;
+  }
+  int m = 1;
+  for (; m <= kMaxOrder; ++m) {
+    if (m > order_x_) {
+      extend_x(m);
+      order_x_ = m;
+    }
+    const double hm = h_ / m;
+    const double* prev = coeff(m - 1);
+    double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_;
+    double size = 0.0;
+    for (Eigen::Index k = 0; k < K_pairs_; ++k) {
+      const NeuronPair& p = sys_->pairs[static_cast<std::size_t>(k)];
+      const double y = Y_(m - 1, pair_watch_[static_cast<std::size_t>(k)]);
+      for (int l = 0; l < 2; ++l) {
+        const Eigen::Index i = n_ + 2 * k + l;
+        cur[i] = hm * (-p.mu[l] * prev[i] + dr[2 * k + l] * y);
+        size = std::max(size, std::abs(cur[i]));
+      }
+    }
+    peak = std::max(peak, size);
+    if (m >= order_x_ && size <= kNegligible * peak) break;
+  }
+  order_ = std::min(m, kMaxOrder);
+  // Rigorous tail: ||K_{p+1} + K_{p+2} + ...|| <= ||K_p|| theta / (p + 1 - theta).
+  const double kp = inf_norm(coeff(order_), dim_);
+  tail_ = kp * theta_ / (order_ + 1 - theta_);
+  if (order_ == kMaxOrder) tail_ += kp;  // did not converge to negligible: keep the last term as slack
+  const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
+  for (Eigen::Index w = 0; w < nw; ++w) {
+    double rad = row_norm_C_[static_cast<std::size_t>(w)];
+    yrad_[static_cast<std::size_t>(w)] = rad * tail_;
+  }
+}
+
+void Flow::evaluate(double tau, double* z) const {
+  const double* kp = coeff(order_);
+  std::copy(kp, kp + dim_, z);
+  for (int m = order_ - 1; m >= 0; --m) {
+    const double* km = coeff(m);
+    for (Eigen::Index i = 0; i < dim_; ++i) z[i] = z[i] * tau + km[i];
+  }
+}
+
+void Flow::propagate(double* z, const std::int8_t* sign, double dt) {
+  while (dt > 0.0) {
+    const double h = std::min(dt, max_step_);
+    expand_outputs(z, h);
+    expand_potentials(sign);
+    evaluate(1.0, z);
+    dt = (h == dt) ? 0.0 : dt - h;
+  }
+}
+
+void Flow::outputs(const double* z, double* y) const {
+  const Eigen::Index p = sys_->C.rows();
+  for (Eigen::Index o = 0; o < p; ++o) {
+    double s = 0.0;
+    for (Eigen::Index j = 0; j < n_; ++j) s += sys_->C(o, j) * z[j];
+    if (signals_) s += w0_[o] + w1_[o] * z[dim_ - 1];
+    y[o] = s;
+  }
+}
+
+}  // namespace neurospike

@@ -1,0 +1,136 @@
+#include "neurospike/roots.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace neurospike {
+
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+void horner2(const double* c, int deg, double s, double& v, double& dv) {
+  v = c[deg];
+  dv = 0.0;
+  for (int m = deg - 1; m >= 0; --m) {
+    dv = dv * s + v;
+    v = v * s + c[m];
+  }
+}
+
+// Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
+double polish(const double* c, int deg, double w) {
+  double lo = 0.0, hi = w;
+  double plo = c[0], phi = horner(c, deg, w);
+  // Start from the secant: for the nearly linear pieces seen in practice it is within a few
+  // ulps already and Newton finishes in one or two steps.
+  double s = lo + (hi - lo) * (plo / (plo - phi));
+  if (!(s > lo && s < hi)) s = 0.5 * (lo + hi);
+  for (int it = 0; it < 100; ++it) {
+    double v, dv;
+    horner2(c, deg, s, v, dv);
+    if (v > 0) {
+      lo = s;
+    } else if (v < 0) {
+      hi = s;
+    } else {
+      return s;
+    }
+    double next = (dv < 0) ? s - v / dv : 0.5 * (lo + hi);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (std::abs(next - s) <= 2.0 * kEps * std::abs(s) || hi - lo <= 2.0 * kEps * hi) {
+      s = next;
+      break;
+    }
+    s = next;
+  }
+  return s;
+}
+
+}  // namespace
+
+double horner(const double* c, int deg, double s) {
+  double v = c[deg];
+  for (int m = deg - 1; m >= 0; --m) v = v * s + c[m];
+  return v;
+}
+
+void taylor_shift(const double* c, int deg, double a, double* d) {
+  for (int m = 0; m <= deg; ++m) d[m] = c[m];
+  // Repeated synthetic division by (s - a): O(deg^2), exact in exact arithmetic.
+  for (int k = 0; k < deg; ++k)
+    for (int m = deg - 1; m >= k; --m) d[m] += a * d[m + 1];
+}
+
+bool first_nonpositive(const double* c, int deg, double r, double T, double& root) {
+  struct Interval {
+    double a, b;
+  };
+  // Depth-first, left half first; halving from T down to the rounding resolution takes
+  // fewer than 80 levels and each level leaves at most one pending right half.
+  Interval stack[192];
+  int top = 0;
+  stack[top++] = {0.0, T};
+  double shifted[kMaxOrder + 1];
+  const double floor_width = 8.0 * kEps * T * 1e-6;
+
+  while (top > 0) {
+    const Interval iv = stack[--top];
+    const double w = iv.b - iv.a;
+    const double* d = c;
+    if (iv.a != 0.0) {
+      taylor_shift(c, deg, iv.a, shifted);
+      d = shifted;
+    }
+    // Bounds on p and p' over [a, b] from the expansion about a.
+    double rest = 0.0, drest = 0.0, mag = std::abs(d[0]) + std::abs(d[1]) * w;
+    double wm = w;  // w^(m-1)
+    for (int m = 2; m <= deg; ++m) {
+      const double term = std::abs(d[m]) * wm;  // |d_m| w^(m-1)
+      drest += m * term;
+      wm *= w;
+      rest += term * w;
+    }
+    mag += rest;
+    const double noise = r + 8.0 * kEps * mag;
+    const double lower = d[0] + std::min(0.0, d[1] * w) - rest;
+    if (lower > noise) continue;  // provably positive on [a, b]
+    if (d[0] <= noise && iv.a > 0.0) {
+      root = iv.a;  // reached within the enclosure at the left end
+      return true;
+    }
+    if (d[0] > noise && d[1] - drest > 0.0) continue;  // positive at a and increasing
+    if (d[1] + drest < 0.0) {
+      // Strictly decreasing: a zero iff the right end is not positive.
+      const double pb = horner(d, deg, w);
+      if (pb > noise) continue;
+      if (pb > 0.0) {
+        root = iv.b;  // stays within the enclosure: counts as touching
+        return true;
+      }
+      root = iv.a + polish(d, deg, w);
+      return true;
+    }
+    if (w <= std::max(8.0 * kEps * iv.b, floor_width)) {
+      // Rounding resolution reached without a decision.
+      const double mid = horner(d, deg, 0.5 * w);
+      const double pb = horner(d, deg, w);
+      if (mid <= noise) {
+        root = iv.a + 0.5 * w;
+        return true;
+      }
+      if (pb <= noise) {
+        root = iv.b;
+        return true;
+      }
+      continue;
+    }
+    const double mid = iv.a + 0.5 * w;
+    stack[top++] = {mid, iv.b};
+    stack[top++] = {iv.a, mid};
+  }
+  return false;
+}
+
+}  // namespace neurospike

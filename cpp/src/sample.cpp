@@ -1,0 +1,75 @@
+#include "neurospike/sample.hpp"
+
+#include "neurospike/flow.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace neurospike {
+
+Samples sample_arc(const System& system, const SegmentLog& segments, double t_end,
+                   const Eigen::Ref<const Eigen::VectorXd>& times) {
+  system.validate();
+  Flow flow(system);
+  const Eigen::Index n = system.nstates();
+  const Eigen::Index K = system.npairs();
+  const Eigen::Index p = system.C.rows();
+  const Eigen::Index dim = flow.dim();
+  const std::size_t nw = flow.watched().size();
+  const std::size_t S = segments.size();
+  if (S == 0) throw std::invalid_argument("the arc has no recorded segments (record=False?)");
+  if (segments.z.size() != S * static_cast<std::size_t>(dim) || segments.sign.size() != S * nw)
+    throw std::invalid_argument("segment log does not match the system's dimensions");
+  const double t0 = segments.time.front();
+  const Eigen::Index T = times.size();
+  for (Eigen::Index q = 0; q < T; ++q)
+    if (!(times[q] >= t0 && times[q] <= t_end))
+      throw std::invalid_argument("sample time " + std::to_string(times[q]) +
+                                  " is outside the simulated interval [" + std::to_string(t0) +
+                                  ", " + std::to_string(t_end) + "]");
+
+  Samples out;
+  out.states.resize(T, n);
+  out.potentials.resize(T, 2 * K);
+  out.outputs.resize(T, p);
+  out.true_outputs.resize(T, p);
+
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(T));
+  std::iota(order.begin(), order.end(), Eigen::Index{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](Eigen::Index a, Eigen::Index b) { return times[a] < times[b]; });
+
+  Eigen::VectorXd z(dim);
+  std::vector<double> y(static_cast<std::size_t>(p));
+  std::size_t current = S;  // segment z currently belongs to
+  double tz = 0.0;          // time of z
+  for (Eigen::Index q : order) {
+    const double t = times[q];
+    // Last segment starting at or before t: at a jump instant, the post-jump one.
+    const std::size_t s = static_cast<std::size_t>(
+        std::upper_bound(segments.time.begin(), segments.time.end(), t) - segments.time.begin() - 1);
+    if (s != current) {
+      current = s;
+      tz = segments.time[s];
+      std::copy(segments.z.begin() + static_cast<std::ptrdiff_t>(s * static_cast<std::size_t>(dim)),
+                segments.z.begin() + static_cast<std::ptrdiff_t>((s + 1) * static_cast<std::size_t>(dim)),
+                z.data());
+      flow.set_piece(tz);
+      if (system.has_signals()) z[dim - 1] = 0.0;  // c counts from the piece origin just set
+    }
+    flow.propagate(z.data(), segments.sign.data() + s * nw, t - tz);
+    tz = t;
+    out.states.row(q) = z.head(n).transpose();
+    out.potentials.row(q) = z.segment(n, 2 * K).transpose();
+    flow.outputs(z.data(), y.data());
+    for (Eigen::Index o = 0; o < p; ++o) out.outputs(q, o) = y[static_cast<std::size_t>(o)];
+    out.true_outputs.row(q) = (system.C * z.head(n)).transpose();
+  }
+  return out;
+}
+
+}  // namespace neurospike

@@ -1,0 +1,339 @@
+#include "neurospike/simulator.hpp"
+
+#include "neurospike/roots.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace neurospike {
+
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+constexpr long long kInterruptEvery = 4096;
+
+}  // namespace
+
+const char* to_string(Termination t) {
+  switch (t) {
+    case Termination::Running: return "running";
+    case Termination::TFinal: return "t_final";
+    case Termination::MaxJumps: return "max_jumps";
+    case Termination::StateBound: return "state_bound";
+    case Termination::NonFinite: return "non_finite";
+    case Termination::Interrupted: return "interrupted";
+  }
+  return "unknown";
+}
+
+void SpikeLog::clear() {
+  time.clear();
+  pair.clear();
+  neuron.clear();
+  jump.clear();
+  z_before.clear();
+}
+
+void SegmentLog::clear() {
+  time.clear();
+  z.clear();
+  sign.clear();
+}
+
+Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eigen::MatrixXd& xi0,
+                     const Options& options, double window_start)
+    : sys_(system), flow_((sys_.validate(), sys_)), opt_(options) {
+  const Eigen::Index n = sys_.nstates();
+  const Eigen::Index K = sys_.npairs();
+  if (x0.size() != n) {
+    std::ostringstream s;
+    s << "initial_state must have " << n << " entries, got " << x0.size();
+    throw std::invalid_argument(s.str());
+  }
+  if (xi0.rows() != K || xi0.cols() != 2) {
+    std::ostringstream s;
+    s << "initial_potentials must have shape (" << K << ", 2), got (" << xi0.rows() << ", "
+      << xi0.cols() << ")";
+    throw std::invalid_argument(s.str());
+  }
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (!std::isfinite(x0[i]))
+      throw std::invalid_argument("initial_state[" + std::to_string(i) + "] is not finite");
+  for (Eigen::Index k = 0; k < K; ++k)
+    for (int l = 0; l < 2; ++l)
+      if (!std::isfinite(xi0(k, l)) || xi0(k, l) < 0)
+        throw std::invalid_argument("initial_potentials[" + std::to_string(k) + ", " +
+                                    std::to_string(l) + "] must be finite and >= 0, got " +
+                                    std::to_string(xi0(k, l)));
+  if (!(std::isfinite(opt_.t_final) && opt_.t_final > 0))
+    throw std::invalid_argument("t_final must be finite and > 0, got " +
+                                std::to_string(opt_.t_final));
+  if (opt_.max_jumps < 0)
+    throw std::invalid_argument("max_jumps must be >= 0, got " + std::to_string(opt_.max_jumps));
+  if (!(opt_.state_bound > 0))
+    throw std::invalid_argument("state_bound must be > 0, got " + std::to_string(opt_.state_bound));
+  if (!std::isfinite(window_start))
+    throw std::invalid_argument("window_start must be finite");
+
+  z_.setZero(flow_.dim());
+  z_.head(n) = x0;
+  for (Eigen::Index k = 0; k < K; ++k) {
+    z_[n + 2 * k] = xi0(k, 0);
+    z_[n + 2 * k + 1] = xi0(k, 1);
+  }
+  z_next_ = z_;
+  pattern_.assign(flow_.watched().size(), 0);
+  must_fire_.assign(static_cast<std::size_t>(2 * K), 0);
+  cand_.assign(static_cast<std::size_t>(2 * K), 2.0);
+  metrics_.window_start = window_start;
+  flow_.set_piece(0.0);
+  update_next_break();
+  note_state_for_metrics();
+}
+
+Eigen::MatrixXd Simulator::potentials() const {
+  const Eigen::Index n = sys_.nstates();
+  Eigen::MatrixXd xi(sys_.npairs(), 2);
+  for (Eigen::Index k = 0; k < sys_.npairs(); ++k) {
+    xi(k, 0) = z_[n + 2 * k];
+    xi(k, 1) = z_[n + 2 * k + 1];
+  }
+  return xi;
+}
+
+void Simulator::update_next_break() {
+  next_break_ = std::numeric_limits<double>::infinity();
+  for (const PiecewiseLinear* sig : {&sys_.disturbance, &sys_.noise}) {
+    if (sig->empty()) continue;
+    const Eigen::Index k = sig->piece(t_hi_) + 1;
+    if (k < sig->times.size()) next_break_ = std::min(next_break_, sig->times[k]);
+  }
+}
+
+void Simulator::advance_time(double dt) {
+  // Two-sum keeps the rounding error of every addition, so times after millions of events
+  // are still correctly rounded.
+  const double s = t_hi_ + dt;
+  const double bb = s - t_hi_;
+  const double err = (t_hi_ - (s - bb)) + (dt - bb);
+  const double lo = t_lo_ + err;
+  t_hi_ = s + lo;
+  t_lo_ = lo - (t_hi_ - s);
+}
+
+void Simulator::note_state_for_metrics() {
+  if (t_hi_ < metrics_.window_start) return;
+  const Eigen::Index n = sys_.nstates();
+  for (Eigen::Index i = 0; i < n; ++i)
+    metrics_.max_abs_x_window = std::max(metrics_.max_abs_x_window, std::abs(z_[i]));
+  double y[64];
+  if (sys_.C.rows() <= 64) {
+    flow_.outputs(z_.data(), y);
+    for (Eigen::Index o = 0; o < sys_.C.rows(); ++o)
+      metrics_.max_abs_y_window = std::max(metrics_.max_abs_y_window, std::abs(y[o]));
+  }
+}
+
+bool Simulator::check_state() {
+  const Eigen::Index n = sys_.nstates();
+  for (Eigen::Index i = 0; i < z_.size(); ++i)
+    if (!std::isfinite(z_[i])) {
+      term_ = Termination::NonFinite;
+      return false;
+    }
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (std::abs(z_[i]) > opt_.state_bound) {
+      term_ = Termination::StateBound;
+      return false;
+    }
+  return true;
+}
+
+bool Simulator::fire_ready() {
+  const Eigen::Index n = sys_.nstates();
+  const Eigen::Index K = sys_.npairs();
+  const Eigen::Index dim = flow_.dim();
+  bool fired = false;
+  for (Eigen::Index k = 0; k < K; ++k) {
+    const NeuronPair& p = sys_.pairs[static_cast<std::size_t>(k)];
+    for (int l = 0; l < 2; ++l) {
+      const Eigen::Index i = n + 2 * k + l;
+      const std::size_t fi = static_cast<std::size_t>(2 * k + l);
+      if (!(must_fire_[fi] || z_[i] >= p.delta[l])) continue;
+      if (j_ >= opt_.max_jumps) {
+        term_ = Termination::MaxJumps;
+        return false;
+      }
+      must_fire_[fi] = 0;
+      const double t = t_hi_;
+      if (opt_.record) {
+        spikes_.time.push_back(t);
+        spikes_.pair.push_back(static_cast<int>(k));
+        spikes_.neuron.push_back(l + 1);
+        spikes_.jump.push_back(j_ + 1);
+        spikes_.z_before.insert(spikes_.z_before.end(), z_.data(), z_.data() + dim);
+      }
+      // Eq. (JumpMap): neuron 1 kicks by -B alpha_1, neuron 2 by +B alpha_2; only the firing
+      // potential resets.
+      const double kick = (l == 0) ? -p.alpha[0] : p.alpha[1];
+      for (Eigen::Index r = 0; r < n; ++r) z_[r] += kick * sys_.B(r, p.input);
+      z_[i] = 0.0;
+      ++j_;
+      ++metrics_.spikes;
+      if (!std::isnan(metrics_.last_spike_time)) {
+        const double isi = t - metrics_.last_spike_time;
+        metrics_.min_isi = std::min(metrics_.min_isi, isi);
+        if (t >= metrics_.window_start)
+          metrics_.min_isi_window = std::min(metrics_.min_isi_window, isi);
+      }
+      metrics_.last_spike_time = t;
+      fired = true;
+      note_state_for_metrics();
+      if (!check_state()) return false;
+    }
+  }
+  if (fired) segment_due_ = true;
+  return true;
+}
+
+Termination Simulator::advance_to(double t_target, const std::function<bool()>& interrupted) {
+  if (term_ != Termination::Running && term_ != Termination::Interrupted) return term_;
+  term_ = Termination::Running;
+  if (std::isnan(t_target)) throw std::invalid_argument("advance_to: t is NaN");
+  t_target = std::min(t_target, opt_.t_final);
+  const Eigen::Index n = sys_.nstates();
+  const Eigen::Index K = sys_.npairs();
+  const Eigen::Index dim = flow_.dim();
+  const int nw = static_cast<int>(flow_.watched().size());
+  const bool signals = sys_.has_signals();
+  double coeffs[kMaxOrder + 1];
+  long long stalled = 0;
+
+  while (true) {
+    if (!fire_ready()) return term_;
+    const double remaining = (t_target - t_hi_) - t_lo_;
+    if (remaining <= 0.0) {
+      if (t_target >= opt_.t_final) term_ = Termination::TFinal;
+      return term_;
+    }
+    if (interrupted && (steps_ % kInterruptEvery) == 0 && steps_ > 0 && interrupted()) {
+      term_ = Termination::Interrupted;
+      return term_;
+    }
+    ++steps_;
+    if (signals && t_hi_ >= next_break_) {
+      flow_.set_piece(t_hi_);
+      z_[dim - 1] = 0.0;
+      update_next_break();
+      segment_due_ = true;
+    }
+    double h = std::min(flow_.max_step(), remaining);
+    bool to_break = false;
+    if (signals && next_break_ < std::numeric_limits<double>::infinity()) {
+      const double to_bp = (next_break_ - t_hi_) - t_lo_;
+      if (to_bp <= h) {
+        h = to_bp;
+        to_break = true;
+      }
+    }
+    const bool to_target = (h == remaining);
+
+    flow_.expand_outputs(z_.data(), h);
+    const std::int8_t* sign = flow_.signs();
+    for (int w = 0; w < nw; ++w)
+      if (sign[w] != pattern_[static_cast<std::size_t>(w)]) {
+        segment_due_ = true;
+        pattern_[static_cast<std::size_t>(w)] = sign[w];
+      }
+    if (segment_due_ && opt_.record) {
+      segments_.time.push_back(t_hi_);
+      segments_.z.insert(segments_.z.end(), z_.data(), z_.data() + dim);
+      segments_.sign.insert(segments_.sign.end(), pattern_.begin(), pattern_.end());
+    }
+    segment_due_ = false;
+    flow_.expand_potentials(pattern_.data());
+    if (!flow_.finite()) {
+      term_ = Termination::NonFinite;
+      return term_;
+    }
+    const int p = flow_.order();
+
+    // Event search over tau in (0, 1]: thresholds of the integrating potentials, then sign
+    // switches of the watched outputs. `best` only shrinks, so every search is bounded by
+    // the earliest event found so far (plus the simultaneity tolerance for thresholds).
+    double best = 1.0;
+    bool event = false;
+    auto tol = [&](double tau) { return 8.0 * kEps * std::max(tau, 1e-3); };
+    for (Eigen::Index k = 0; k < K; ++k) {
+      const NeuronPair& pr = sys_.pairs[static_cast<std::size_t>(k)];
+      const std::int8_t s = pattern_[static_cast<std::size_t>(flow_.watched_index(k))];
+      for (int l = 0; l < 2; ++l) {
+        const std::size_t fi = static_cast<std::size_t>(2 * k + l);
+        cand_[fi] = 2.0;
+        if (!((l == 0 && s > 0) || (l == 1 && s < 0))) continue;  // leaking only: cannot rise
+        const Eigen::Index i = n + 2 * k + l;
+        coeffs[0] = pr.delta[l] - flow_.coeff(0)[i];
+        for (int m = 1; m <= p; ++m) coeffs[m] = -flow_.coeff(m)[i];
+        double root;
+        const double T = std::min(1.0, best + tol(best));
+        if (first_nonpositive(coeffs, p, flow_.tail(), T, root)) {
+          cand_[fi] = root;
+          if (root < best) best = root;
+          event = true;
+        }
+      }
+    }
+    for (int w = 0; w < nw; ++w) {
+      const std::int8_t s = pattern_[static_cast<std::size_t>(w)];
+      if (s == 0) continue;  // output vanishes identically on this step
+      const int k0 = flow_.zero_order(w);
+      const double* y = flow_.output_coeff(w);
+      const int deg = p - k0;
+      if (deg < 1) continue;  // a non-zero constant: no switch
+      // Divide out the zero of order k0 at the start (a switch or a touch just handled).
+      for (int m = 0; m <= deg; ++m) coeffs[m] = s * y[m + k0];
+      double root;
+      if (first_nonpositive(coeffs, deg, flow_.output_radius(w), best, root) && root < best) {
+        best = root;
+        event = true;
+      }
+    }
+
+    double tau = best;
+    if (event) {
+      flow_.evaluate(tau, z_next_.data());
+    } else {
+      flow_.evaluate(1.0, z_next_.data());
+    }
+    for (Eigen::Index i = 0; i < dim; ++i)
+      if (!std::isfinite(z_next_[i])) {
+        term_ = Termination::NonFinite;
+        return term_;
+      }
+    z_.swap(z_next_);
+    if (!event && to_target) {
+      t_hi_ = t_target;
+      t_lo_ = 0.0;
+    } else if (!event && to_break) {
+      t_hi_ = next_break_;
+      t_lo_ = 0.0;
+    } else {
+      advance_time(h * tau);
+    }
+    if (event) {
+      for (std::size_t fi = 0; fi < cand_.size(); ++fi)
+        if (cand_[fi] <= best + tol(best)) must_fire_[fi] = 1;
+      stalled = (tau == 0.0) ? stalled + 1 : 0;
+      if (stalled > 1000)
+        throw std::runtime_error("event search made no progress at t = " +
+                                 std::to_string(t_hi_) + " (please report this plant)");
+    }
+    note_state_for_metrics();
+    if (!check_state()) return term_;
+  }
+}
+
+}  // namespace neurospike

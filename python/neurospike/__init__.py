@@ -1,0 +1,38 @@
+"""neurospike: exact event-timing simulation of neuromorphic (spiking) control of LTI plants.
+
+A neuron pair integrates the positive and negative parts of a plant output with leaky
+integrate-and-fire dynamics; when a potential reaches its threshold the neuron resets and
+kicks the plant state by a fixed amplitude along an input direction. Between spikes the plant
+runs open loop. neurospike computes these hybrid arcs with flows in closed form and every event
+located to machine precision.
+
+>>> import control as ct, neurospike as ns
+>>> plant = ct.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]])
+>>> res = ns.simulate(plant, [ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)], t_final=20.0,
+...                   initial_state=[20.0])
+>>> res.termination.name
+'T_FINAL'
+"""
+
+from neurospike_cpp import Termination
+
+from .neurons import NeuronPair
+from .plant import Plant, as_plant
+from .result import HybridArc, SimulationResult, SpikeTrain, TimeResponse
+from .signals import PiecewiseLinear
+from .simulate import simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "HybridArc",
+    "NeuronPair",
+    "PiecewiseLinear",
+    "Plant",
+    "SimulationResult",
+    "SpikeTrain",
+    "Termination",
+    "TimeResponse",
+    "as_plant",
+    "simulate",
+]

@@ -1,0 +1,266 @@
+"""Results of a simulation: the spike train, exact samples of the arc and the hybrid arc."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["SpikeTrain", "TimeResponse", "HybridArc", "SimulationResult"]
+
+
+def _readonly(*arrays):
+    for a in arrays:
+        a.setflags(write=False)
+
+
+@dataclass(frozen=True, eq=False)
+class SpikeTrain:
+    """Every spike of a run, in order of occurrence (one entry per jump).
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Spike times t_j.
+    pair : ndarray of int, shape (N,)
+        Index of the neuron pair that fired.
+    neuron : ndarray of int, shape (N,)
+        1 (listens to +y, negative spike) or 2 (listens to -y, positive spike).
+    jump : ndarray of int, shape (N,)
+        Hybrid jump counter j after the spike (1 for the first).
+    input : ndarray, shape (N,)
+        Signed amplitude of the spike: -alpha_1 or +alpha_2.
+    state_before, state_after : ndarray, shape (N, n)
+        x(t_j, j-1) and x(t_j, j).
+    potentials_before, potentials_after : ndarray, shape (N, K, 2)
+    """
+
+    time: np.ndarray
+    pair: np.ndarray
+    neuron: np.ndarray
+    jump: np.ndarray
+    input: np.ndarray
+    state_before: np.ndarray
+    state_after: np.ndarray
+    potentials_before: np.ndarray
+    potentials_after: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.time.size)
+
+    def inter_spike_times(self) -> np.ndarray:
+        """Differences of consecutive spike times, shape (N - 1,)."""
+        return np.diff(self.time)
+
+
+@dataclass(frozen=True, eq=False)
+class TimeResponse:
+    """Exact values of the arc at given times, in python-control's (channels, times) layout.
+
+    Attributes
+    ----------
+    time : ndarray, shape (T,)
+    states : ndarray, shape (n, T)
+    outputs : ndarray, shape (p, T)
+        Measured outputs y = C x + w (what the neurons integrate).
+    true_outputs : ndarray, shape (p, T)
+        C x, without measurement noise.
+    potentials : ndarray, shape (K, 2, T)
+    disturbance : ndarray, shape (channels, T) or None
+    noise : ndarray, shape (p, T) or None
+    """
+
+    time: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    true_outputs: np.ndarray
+    potentials: np.ndarray
+    disturbance: np.ndarray | None = None
+    noise: np.ndarray | None = None
+
+    def to_control(self):
+        """This response as a :class:`control.TimeResponseData` (states and measured outputs)."""
+        import control as ct
+
+        return ct.TimeResponseData(self.time, self.outputs, self.states, None,
+                                   title="neurospike arc", sysname="neurospike")
+
+
+@dataclass(frozen=True, eq=False)
+class HybridArc:
+    """The arc on its hybrid time domain: start, both sides of every jump, end.
+
+    Rows are ordered by (t, j); each jump contributes (t_j, j-1) then (t_j, j).
+
+    Attributes
+    ----------
+    time : ndarray, shape (M,)
+    jump : ndarray of int, shape (M,)
+    states : ndarray, shape (n, M)
+    outputs : ndarray, shape (p, M)
+        Measured outputs (noise included).
+    potentials : ndarray, shape (K, 2, M)
+    """
+
+    time: np.ndarray
+    jump: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    potentials: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Outcome of :func:`neurospike.simulate`.
+
+    Attributes
+    ----------
+    plant : Plant
+    pairs : tuple of NeuronPair
+    spikes : SpikeTrain
+    termination : Termination
+        Why the run stopped (``T_FINAL``, ``MAX_JUMPS``, ``STATE_BOUND``, ``NON_FINITE``,
+        ``INTERRUPTED``).
+    t_final : float
+        The requested horizon.
+    t_end : float
+        The time reached.
+    initial_state, final_state : ndarray, shape (n,)
+    initial_potentials, final_potentials : ndarray, shape (K, 2)
+    metrics : dict
+        Summaries computed by the engine: spikes, min_isi, min_isi_window, max_abs_x_window,
+        max_abs_y_window (over t >= window_start; maxima at jump sides and step ends),
+        last_spike_time, window_start.
+    disturbance, noise : PiecewiseLinear or None
+    disturbance_matrix : ndarray or None
+    """
+
+    plant: object
+    pairs: tuple
+    spikes: SpikeTrain
+    termination: object
+    t_final: float
+    t_end: float
+    initial_state: np.ndarray
+    final_state: np.ndarray
+    initial_potentials: np.ndarray
+    final_potentials: np.ndarray
+    metrics: dict
+    disturbance: object = None
+    noise: object = None
+    disturbance_matrix: np.ndarray | None = None
+    _system: object = field(default=None, repr=False)
+    _segments: dict | None = field(default=None, repr=False)
+
+    @property
+    def recorded(self) -> bool:
+        """False for runs made with ``record_events=False`` (only metrics were kept)."""
+        return self._segments is not None
+
+    def _require_record(self, what: str):
+        if not self.recorded:
+            raise ValueError(f"{what} needs the event log; simulate with record_events=True")
+
+    def sample(self, timepts) -> TimeResponse:
+        """Exact x, y, and potentials at ``timepts`` (within [0, t_end]).
+
+        At a jump instant the post-jump values are returned (the hybrid arc's last value at
+        that t). Values are computed from the closed-form flow of the segment containing each
+        time, not interpolated.
+
+        Raises
+        ------
+        ValueError
+            For times outside [0, t_end], non-finite times, or a run without an event log.
+        """
+        import neurospike_cpp as cpp
+
+        self._require_record("sample()")
+        t = np.asarray(timepts, dtype=float)
+        if t.ndim == 0:
+            t = t.reshape(1)
+        if t.ndim != 1:
+            raise ValueError(f"timepts must be 1-D, got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise ValueError("timepts must be finite")
+        if t.size and (t.min() < 0 or t.max() > self.t_end):
+            raise ValueError(f"timepts must lie in [0, t_end = {self.t_end}], got [{t.min()}, {t.max()}]")
+        seg = self._segments
+        out = cpp.sample_arc(self._system, seg["time"].tolist(), seg["z"], seg["sign"], self.t_end, t)
+        K = len(self.pairs)
+        pot = out["potentials"].T.reshape(K, 2, t.size)
+        dist = self.disturbance(t).T if self.disturbance is not None else None
+        noise = self.noise(t).T if self.noise is not None else None
+        resp = TimeResponse(time=t, states=np.ascontiguousarray(out["states"].T),
+                            outputs=np.ascontiguousarray(out["outputs"].T),
+                            true_outputs=np.ascontiguousarray(out["true_outputs"].T),
+                            potentials=pot, disturbance=dist, noise=noise)
+        return resp
+
+    def _measured(self, t: np.ndarray, states: np.ndarray) -> np.ndarray:
+        y = self.plant.C @ states
+        if self.noise is not None:
+            y = y + self.noise(t).T
+        return y
+
+    def hybrid_arc(self) -> HybridArc:
+        """The arc at its start, on both sides of every jump and at its end."""
+        self._require_record("hybrid_arc()")
+        s = self.spikes
+        N = len(s)
+        n = self.plant.nstates
+        K = len(self.pairs)
+        time = np.empty(2 * N + 2)
+        jump = np.empty(2 * N + 2, dtype=np.int64)
+        states = np.empty((n, 2 * N + 2))
+        pots = np.empty((K, 2, 2 * N + 2))
+        time[0], jump[0] = 0.0, 0
+        states[:, 0] = self.initial_state
+        pots[:, :, 0] = self.initial_potentials
+        time[1:-1:2] = s.time
+        time[2:-1:2] = s.time
+        jump[1:-1:2] = s.jump - 1
+        jump[2:-1:2] = s.jump
+        states[:, 1:-1:2] = s.state_before.T
+        states[:, 2:-1:2] = s.state_after.T
+        pots[:, :, 1:-1:2] = np.moveaxis(s.potentials_before, 0, -1)
+        pots[:, :, 2:-1:2] = np.moveaxis(s.potentials_after, 0, -1)
+        time[-1] = self.t_end
+        jump[-1] = N
+        states[:, -1] = self.final_state
+        pots[:, :, -1] = self.final_potentials
+        return HybridArc(time=time, jump=jump, states=states, outputs=self._measured(time, states),
+                         potentials=pots)
+
+    def to_control(self, timepts=None):
+        """Sampled response as a :class:`control.TimeResponseData` (default: 2001 points)."""
+        if timepts is None:
+            timepts = np.linspace(0.0, self.t_end, 2001)
+        return self.sample(timepts).to_control()
+
+    def summary(self, window_start: float | None = None) -> dict:
+        """Headline figures: spikes, termination, ultimate bound and minimum inter-spike times.
+
+        ``ultimate_bound`` is max |x| over t >= window_start on the hybrid arc's jump sides and
+        its end point (for scalar plants without disturbance |x| is monotone on each flow, so
+        this is the exact maximum). Defaults to the window of the run's metrics.
+        """
+        ws = self.metrics["window_start"] if window_start is None else float(window_start)
+        t = self.spikes.time
+        isi = np.diff(t)
+        in_win = t[1:] >= ws if t.size > 1 else np.zeros(0, bool)
+        out = {
+            "spikes": len(self.spikes),
+            "termination": self.termination.name.lower(),
+            "t_end": self.t_end,
+            "window_start": ws,
+            "min_isi": float(isi.min()) if isi.size else float("nan"),
+            "min_isi_window": float(isi[in_win].min()) if np.any(in_win) else float("nan"),
+        }
+        if self.recorded:
+            arc = self.hybrid_arc()
+            sel = arc.time >= ws
+            out["ultimate_bound"] = float(np.abs(arc.states[:, sel]).max()) if np.any(sel) else float("nan")
+        else:
+            out["ultimate_bound"] = self.metrics["max_abs_x_window"]
+        return out

@@ -1,0 +1,314 @@
+"""Run the closed loop: validate the inputs, drive the engine chunk by chunk, gather the result."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .neurons import NeuronPair
+from .plant import Plant, as_plant
+from .result import SimulationResult, SpikeTrain
+from .signals import PiecewiseLinear
+
+__all__ = ["simulate", "build_system"]
+
+
+def _pairs(pairs) -> tuple[NeuronPair, ...]:
+    if isinstance(pairs, NeuronPair):
+        return (pairs,)
+    try:
+        out = tuple(pairs)
+    except TypeError:
+        raise ValueError(f"pairs must be a NeuronPair or a sequence of them, got {type(pairs).__name__}") from None
+    if not out:
+        raise ValueError("at least one NeuronPair is required")
+    for i, p in enumerate(out):
+        if not isinstance(p, NeuronPair):
+            raise ValueError(f"pairs[{i}] must be a NeuronPair, got {type(p).__name__}")
+    return out
+
+
+def _vector(value, n: int, name: str) -> np.ndarray:
+    try:
+        v = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real vector of length {n}, got {value!r}") from None
+    if v.ndim == 0:
+        v = v.reshape(1)
+    v = v.reshape(-1) if v.ndim == 2 and 1 in v.shape else v
+    if v.shape != (n,):
+        raise ValueError(f"{name} must have {n} entries, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name}[{int(np.argmax(~np.isfinite(v)))}] is not finite")
+    return v
+
+
+def _positive_time(value, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {v}")
+    return v
+
+
+def build_system(plant: Plant, pairs: Sequence[NeuronPair], *, disturbance=None,
+                 disturbance_matrix=None, noise=None):
+    """Check a plant, its pairs and signals against each other and build the engine's System.
+
+    Raises
+    ------
+    ValueError
+        If an index is out of range or a signal has the wrong number of channels.
+    """
+    import neurospike_cpp as cpp
+
+    for k, p in enumerate(pairs):
+        if p.output >= plant.noutputs:
+            raise ValueError(f"pairs[{k}].output = {p.output} is out of range: the plant has {plant.noutputs} output(s)")
+        if p.input >= plant.ninputs:
+            raise ValueError(f"pairs[{k}].input = {p.input} is out of range: the plant has {plant.ninputs} input(s)")
+    E = None
+    if disturbance is not None:
+        if not isinstance(disturbance, PiecewiseLinear):
+            raise ValueError(f"disturbance must be a neurospike.PiecewiseLinear, got {type(disturbance).__name__}")
+        if disturbance_matrix is None:
+            E = plant.B
+        else:
+            try:
+                E = np.array(disturbance_matrix, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError("disturbance_matrix must be a real matrix") from None
+            if E.ndim == 1 and plant.nstates == E.size:
+                E = E.reshape(-1, 1)
+            if E.ndim != 2 or E.shape[0] != plant.nstates:
+                raise ValueError(f"disturbance_matrix must have {plant.nstates} rows, got shape {E.shape}")
+            if not np.all(np.isfinite(E)):
+                raise ValueError("disturbance_matrix must be finite")
+        if E.shape[1] != disturbance.channels:
+            raise ValueError(f"disturbance has {disturbance.channels} channel(s) but the disturbance matrix has "
+                             f"{E.shape[1]} column(s)")
+    elif disturbance_matrix is not None:
+        raise ValueError("disturbance_matrix given without a disturbance")
+    if noise is not None:
+        if not isinstance(noise, PiecewiseLinear):
+            raise ValueError(f"noise must be a neurospike.PiecewiseLinear, got {type(noise).__name__}")
+        if noise.channels == 1 and plant.noutputs > 1:
+            noise = PiecewiseLinear(noise.times, np.repeat(noise.values, plant.noutputs, axis=1), noise.after)
+        if noise.channels != plant.noutputs:
+            raise ValueError(f"noise has {noise.channels} channel(s) but the plant has {plant.noutputs} output(s)")
+    cpairs = [cpp.NeuronPair(alpha=p.alpha, mu=p.mu, delta=p.delta, output=p.output, input=p.input) for p in pairs]
+    system = cpp.System(A=plant.A, B=plant.B, C=plant.C, pairs=cpairs, E=E,
+                        disturbance=disturbance._engine() if disturbance is not None else None,
+                        noise=noise._engine() if noise is not None else None)
+    return system, E, noise
+
+
+def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
+             max_jumps: int = 10**8, state_bound: float = 1e150, disturbance=None,
+             disturbance_matrix=None, noise=None, record_events: bool = True,
+             window_start: float | None = None, progress: bool | Callable = False,
+             recording=None, chunks: int | None = None) -> SimulationResult:
+    """Simulate a plant in closed loop with spiking neuron pairs, with exact event timing.
+
+    Flows are computed in closed form and every threshold crossing and output sign switch is
+    located to machine precision; there is no step size to choose.
+
+    Parameters
+    ----------
+    plant : Plant or control.StateSpace or control.TransferFunction
+        Continuous-time plant with zero feedthrough.
+    pairs : NeuronPair or sequence of NeuronPair
+    t_final : float
+        Horizon (> 0).
+    initial_state : array_like, shape (n,)
+    initial_potentials : array_like, shape (K, 2), optional
+        Initial potentials (>= 0; default zero). Potentials at or above their threshold fire
+        at t = 0.
+    max_jumps : int, default 10**8
+        Stop after this many spikes (termination ``MAX_JUMPS``).
+    state_bound : float, default 1e150
+        Stop when max |x_i| exceeds it (termination ``STATE_BOUND``). The default stops a
+        diverging run long before its spikes, ever more frequent, would overflow; with
+        ``math.inf`` a run is stopped when its state overflows (``NON_FINITE``).
+    disturbance : PiecewiseLinear, optional
+        Process disturbance v(t) entering as ``x' = A x + E v``.
+    disturbance_matrix : array_like, shape (n, channels), optional
+        E; defaults to B (a matched disturbance).
+    noise : PiecewiseLinear, optional
+        Measurement noise w(t): the neurons integrate ``y = C x + w``. One channel is
+        broadcast to every output.
+    record_events : bool, default True
+        Keep every spike and flow segment (needed by ``sample`` and ``hybrid_arc``). With
+        False only the engine's metrics are kept, in bounded memory.
+    window_start : float, optional
+        Start of the steady-state window of the metrics (default t_final / 2).
+    progress : bool or callable, default False
+        True shows a progress bar; a callable is called as ``progress(t, t_final, spikes)``
+        after every chunk.
+    recording : rerun.RecordingStream, optional
+        Stream the run to Rerun chunk by chunk while it is computed.
+    chunks : int, optional
+        Number of chunks the horizon is cut into (default 1, or 200 with progress or
+        recording). The result does not depend on it.
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    ValueError
+        On any invalid input, before any work is done.
+
+    Examples
+    --------
+    >>> import control as ct, neurospike as ns
+    >>> res = ns.simulate(ct.ss(1.0, 1.0, 1.0, 0.0), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1),
+    ...                   t_final=20.0, initial_state=[20.0])
+    >>> round(float(res.spikes.time[0]), 12)
+    0.004993750032
+    """
+    import neurospike_cpp as cpp
+
+    plant = as_plant(plant)
+    pairs = _pairs(pairs)
+    t_final = _positive_time(t_final, "t_final")
+    x0 = _vector(initial_state, plant.nstates, "initial_state")
+    K = len(pairs)
+    if initial_potentials is None:
+        xi0 = np.zeros((K, 2))
+    else:
+        try:
+            xi0 = np.array(initial_potentials, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("initial_potentials must be a real (K, 2) array") from None
+        if xi0.shape == (2,) and K == 1:
+            xi0 = xi0.reshape(1, 2)
+        if xi0.shape != (K, 2):
+            raise ValueError(f"initial_potentials must have shape ({K}, 2), got {xi0.shape}")
+        if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
+            raise ValueError("initial_potentials must be finite and >= 0")
+    if isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral) or max_jumps < 0:
+        raise ValueError(f"max_jumps must be a non-negative integer, got {max_jumps!r}")
+    try:
+        state_bound = float(state_bound)
+    except (TypeError, ValueError):
+        raise ValueError(f"state_bound must be a number, got {state_bound!r}") from None
+    if not state_bound > 0:
+        raise ValueError(f"state_bound must be > 0, got {state_bound}")
+    ws = t_final / 2 if window_start is None else float(window_start)
+    if not math.isfinite(ws):
+        raise ValueError(f"window_start must be finite, got {ws}")
+    system, E, noise = build_system(plant, pairs, disturbance=disturbance,
+                                    disturbance_matrix=disturbance_matrix, noise=noise)
+    if chunks is None:
+        chunks = 200 if (progress or recording is not None) else 1
+    if isinstance(chunks, bool) or not isinstance(chunks, numbers.Integral) or chunks < 1:
+        raise ValueError(f"chunks must be a positive integer, got {chunks!r}")
+
+    sim = cpp.Simulator(system, x0, xi0, t_final=t_final, max_jumps=int(max_jumps),
+                        state_bound=state_bound, record=bool(record_events), window_start=ws)
+    streamer = None
+    if recording is not None:
+        from .rerun_log import RerunStreamer
+
+        streamer = RerunStreamer(recording, plant=plant, pairs=pairs, t_final=t_final,
+                                 disturbance=disturbance, noise=noise)
+    spikes_parts, seg_parts = [], []
+    bar = _progress(progress, t_final)
+    try:
+        for c in range(1, int(chunks) + 1):
+            target = t_final if c == chunks else t_final * c / chunks
+            term = sim.advance_to(target)
+            sp = sim.take_spikes()
+            sg = sim.take_segments()
+            if record_events:
+                spikes_parts.append(sp)
+                seg_parts.append(sg)
+            if streamer is not None:
+                streamer.send_chunk(system=system, spikes=sp, segments=sg, t_end=sim.time,
+                                    state=np.asarray(sim.augmented_state))
+            if bar is not None:
+                bar(sim.time, t_final, sim.jumps)
+            if term != cpp.Termination.RUNNING:
+                break
+    finally:
+        if bar is not None and hasattr(bar, "close"):
+            bar.close()
+
+    n = plant.nstates
+    dim = sim.dim
+    sp = _concat(spikes_parts, dim)
+    seg = _concat_segments(seg_parts, dim, len(sim.watched)) if record_events else None
+    spikes = _spike_train(sp, plant, pairs, n)
+    result = SimulationResult(
+        plant=plant, pairs=pairs, spikes=spikes, termination=sim.termination, t_final=t_final,
+        t_end=float(sim.time), initial_state=x0, final_state=np.array(sim.state),
+        initial_potentials=xi0, final_potentials=np.array(sim.potentials), metrics=dict(sim.metrics),
+        disturbance=disturbance, noise=noise, disturbance_matrix=E, _system=system, _segments=seg)
+    if streamer is not None:
+        streamer.finish(result)
+    return result
+
+
+def _concat(parts, dim):
+    keys = ("time", "pair", "neuron", "jump")
+    if not parts:
+        return {"time": np.zeros(0), "pair": np.zeros(0, np.int32), "neuron": np.zeros(0, np.int32),
+                "jump": np.zeros(0, np.int64), "z_before": np.zeros((0, dim))}
+    out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
+    out["z_before"] = np.concatenate([p["z_before"].reshape(-1, dim) for p in parts], axis=0)
+    return out
+
+
+def _concat_segments(parts, dim, nw):
+    return {"time": np.concatenate([p["time"] for p in parts]),
+            "z": np.ascontiguousarray(np.concatenate([p["z"].reshape(-1, dim) for p in parts], axis=0)),
+            "sign": np.ascontiguousarray(np.concatenate([p["sign"].reshape(-1, nw) for p in parts], axis=0))}
+
+
+def _spike_train(sp, plant: Plant, pairs, n: int) -> SpikeTrain:
+    N = sp["time"].size
+    K = len(pairs)
+    zb = sp["z_before"]
+    x_before = zb[:, :n].copy()
+    xi_before = zb[:, n:n + 2 * K].reshape(N, K, 2).copy()
+    pair = sp["pair"].astype(np.int64)
+    neuron = sp["neuron"].astype(np.int64)
+    alpha = np.array([p.alpha for p in pairs]).reshape(K, 2)
+    inputs = np.array([p.input for p in pairs], dtype=np.int64)
+    u = np.where(neuron == 1, -alpha[pair, 0], alpha[pair, 1]) if N else np.zeros(0)
+    x_after = x_before + plant.B[:, inputs[pair]].T * u[:, None] if N else x_before.copy()
+    xi_after = xi_before.copy()
+    if N:
+        xi_after[np.arange(N), pair, neuron - 1] = 0.0
+    arrays = (sp["time"], pair, neuron, sp["jump"].astype(np.int64), u, x_before, x_after, xi_before, xi_after)
+    for a in arrays:
+        a.setflags(write=False)
+    return SpikeTrain(*arrays)
+
+
+def _progress(progress, t_final):
+    if not progress:
+        return None
+    if callable(progress):
+        return progress
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(TextColumn("simulating"), BarColumn(), TextColumn("t = {task.completed:.3g} / {task.total:.3g}"),
+                   TextColumn("{task.fields[spikes]} spikes"), TimeRemainingColumn(), transient=True)
+    task = bar.add_task("run", total=t_final, spikes=0)
+    bar.start()
+
+    class _Bar:
+        def __call__(self, t, total, spikes):
+            bar.update(task, completed=t, spikes=spikes)
+
+        def close(self):
+            bar.stop()
+
+    return _Bar()
