@@ -218,7 +218,10 @@ void Flow::expand_potentials(const std::int8_t* sign) {
   }
   order_ = std::min(m, kMaxOrder);
   // Rigorous tail: ||K_{p+1} + K_{p+2} + ...|| <= ||K_p|| theta / (p + 1 - theta).
-  const double kp = inf_norm(coeff(order_), dim_);
+  // A sum, not a max, so that a NaN or inf anywhere in K_p reaches tail_ (see finite()).
+  double kp = 0.0;
+  const double* last = coeff(order_);
+  for (Eigen::Index i = 0; i < dim_; ++i) kp += std::abs(last[i]);
   tail_ = kp * theta_ / (order_ + 1 - theta_);
   if (order_ == kMaxOrder) tail_ += kp;  // did not converge to negligible: keep the last term as slack
   const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());

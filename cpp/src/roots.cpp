@@ -22,11 +22,24 @@ void horner2(const double* c, int deg, double s, double& v, double& dv) {
 // Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
 double polish(const double* c, int deg, double w) {
   double lo = 0.0, hi = w;
-  double plo = c[0], phi = horner(c, deg, w);
-  // Start from the secant: for the nearly linear pieces seen in practice it is within a few
-  // ulps already and Newton finishes in one or two steps.
-  double s = lo + (hi - lo) * (plo / (plo - phi));
-  if (!(s > lo && s < hi)) s = 0.5 * (lo + hi);
+  // Start from the zero of the quadratic Taylor model, which for the smooth flows seen in
+  // practice is already close, so that Newton needs one or two steps.
+  double s = -1.0;
+  if (deg >= 2 && c[2] != 0.0) {
+    const double disc = c[1] * c[1] - 4.0 * c[2] * c[0];
+    if (disc >= 0.0) {
+      // Stable form of the smaller positive root of c0 + c1 s + c2 s^2.
+      const double q = -0.5 * (c[1] - std::sqrt(disc));
+      if (q != 0.0) s = c[0] / q;
+    }
+  } else if (c[1] != 0.0) {
+    s = -c[0] / c[1];
+  }
+  if (!(s > lo && s < hi)) {
+    const double phi = horner(c, deg, w);
+    s = lo + (hi - lo) * (c[0] / (c[0] - phi));
+    if (!(s > lo && s < hi)) s = 0.5 * (lo + hi);
+  }
   for (int it = 0; it < 100; ++it) {
     double v, dv;
     horner2(c, deg, s, v, dv);
@@ -37,12 +50,15 @@ double polish(const double* c, int deg, double w) {
     } else {
       return s;
     }
-    double next = (dv < 0) ? s - v / dv : 0.5 * (lo + hi);
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    if (std::abs(next - s) <= 2.0 * kEps * std::abs(s) || hi - lo <= 2.0 * kEps * hi) {
-      s = next;
-      break;
+    const double step = (dv < 0) ? -v / dv : 0.0;
+    double next = s + step;
+    if (!(dv < 0) || !(next > lo && next < hi)) {
+      next = 0.5 * (lo + hi);
+    } else if (std::abs(step) <= 1e-8 * s) {
+      // Newton converges quadratically: after a step this small the error is below eps.
+      return next;
     }
+    if (std::abs(next - s) <= 2.0 * kEps * std::abs(s) || hi - lo <= 2.0 * kEps * hi) return next;
     s = next;
   }
   return s;

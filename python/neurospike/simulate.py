@@ -108,7 +108,7 @@ def build_system(plant: Plant, pairs: Sequence[NeuronPair], *, disturbance=None,
 
 
 def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
-             max_jumps: int = 10**8, state_bound: float = 1e150, disturbance=None,
+             max_jumps: int = 10**7, state_bound: float = 1e150, disturbance=None,
              disturbance_matrix=None, noise=None, record_events: bool = True,
              window_start: float | None = None, progress: bool | Callable = False,
              recording=None, chunks: int | None = None) -> SimulationResult:
@@ -128,8 +128,10 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
     initial_potentials : array_like, shape (K, 2), optional
         Initial potentials (>= 0; default zero). Potentials at or above their threshold fire
         at t = 0.
-    max_jumps : int, default 10**8
-        Stop after this many spikes (termination ``MAX_JUMPS``).
+    max_jumps : int, default 10**7
+        Stop after this many spikes (termination ``MAX_JUMPS``). A recorded spike costs about
+        300 bytes in the result, so the default caps a recorded run near 3 GB; runs with
+        ``record_events=False`` keep constant memory whatever the count.
     state_bound : float, default 1e150
         Stop when max |x_i| exceeds it (termination ``STATE_BOUND``). The default stops a
         diverging run long before its spikes, ever more frequent, would overflow; with

@@ -52,7 +52,8 @@ class Flow {
   int order() const { return order_; }
   double tail() const { return tail_; }
   // False if the expansion overflowed (the state is too large to represent its flow).
-  bool finite() const { return std::isfinite(tail_) && K_.leftCols(order_ + 1).allFinite() && Y_.topRows(order_ + 1).allFinite(); }
+  // Overflow propagates to the last coefficient (inf, or NaN from inf * 0), hence to the tail.
+  bool finite() const { return std::isfinite(tail_); }
   const double* coeff(int m) const { return K_.data() + static_cast<Eigen::Index>(m) * dim_; }
   // Taylor coefficients of watched output w (measured y, noise included).
   const double* output_coeff(int w) const {
