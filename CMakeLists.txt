@@ -23,6 +23,7 @@ add_library(neurospike_core STATIC
   cpp/src/flow.cpp
   cpp/src/simulator.cpp
   cpp/src/sample.cpp
+  cpp/src/batch.cpp
 )
 target_include_directories(neurospike_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(neurospike_core PUBLIC Eigen3::Eigen Threads::Threads)
@@ -45,6 +46,7 @@ if(DEFINED SKBUILD)
     cpp/bindings/module.cpp
     cpp/bindings/bind_system.cpp
     cpp/bindings/bind_simulator.cpp
+    cpp/bindings/bind_batch.cpp
   )
   target_link_libraries(neurospike_cpp PRIVATE neurospike_core)
   target_compile_options(neurospike_cpp PRIVATE -Wall -Wextra)

@@ -5,6 +5,7 @@ namespace py = pybind11;
 
 void bind_system(py::module_& m);
 void bind_simulator(py::module_& m);
+void bind_batch(py::module_& m);
 
 PYBIND11_MODULE(neurospike_cpp, m) {
   m.doc() = R"doc(
@@ -19,4 +20,5 @@ it can also be used on its own.
   m.attr("__version__") = NEUROSPIKE_VERSION;
   bind_system(m);
   bind_simulator(m);
+  bind_batch(m);
 }
