@@ -21,6 +21,8 @@ from .plant import Plant, as_plant
 from .result import HybridArc, SimulationResult, SpikeTrain, TimeResponse
 from .signals import PiecewiseLinear
 from .simulate import simulate
+from . import theory
+from .theory import certify, design, guarantee, guarantee_for
 
 __version__ = "0.1.0"
 
@@ -34,5 +36,10 @@ __all__ = [
     "Termination",
     "TimeResponse",
     "as_plant",
+    "certify",
+    "design",
+    "guarantee",
+    "guarantee_for",
     "simulate",
+    "theory",
 ]

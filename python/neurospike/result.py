@@ -82,8 +82,10 @@ class TimeResponse:
         """This response as a :class:`control.TimeResponseData` (states and measured outputs)."""
         import control as ct
 
+        # The spiking input is a train of impulses, which has no sampled values: inputs=None.
         return ct.TimeResponseData(self.time, self.outputs, self.states, None,
-                                   title="neurospike arc", sysname="neurospike")
+                                   issiso=self.outputs.shape[0] == 1, title="neurospike arc",
+                                   sysname="neurospike")
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Install neurospike on a fresh Debian 12 machine (run as root): system packages, a virtual
+# environment in .venv, and the package itself. With --test, also what the tests need
+# (GoogleTest, clang's fuzzer runtime, Mesa's software Vulkan for headless Rerun screenshots,
+# and the Python test extras).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+test_deps=0
+[[ "${1:-}" == "--test" ]] && test_deps=1
+
+apt_packages=(g++ cmake ninja-build libeigen3-dev python3-venv python3-dev)
+if (( test_deps )); then
+  apt_packages+=(libgtest-dev mesa-vulkan-drivers clang libclang-rt-14-dev)
+fi
+missing=()
+for p in "${apt_packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if (( ${#missing[@]} )); then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+if [[ ! -x .venv/bin/python ]]; then
+  python3 -m venv .venv
+fi
+.venv/bin/python -m pip install -q --upgrade pip
+if (( test_deps )); then
+  .venv/bin/python -m pip install -q ".[test]"
+else
+  .venv/bin/python -m pip install -q .
+fi
+echo "neurospike installed in $(pwd)/.venv"

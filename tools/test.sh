@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Run every test: the C++ engine tests under ctest (warnings as errors), the same tests under
+# AddressSanitizer and UndefinedBehaviorSanitizer, a bounded fuzzing run, then pytest.
+# Expects tools/setup.sh --test to have run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=$(nproc)
+
+echo "== C++ tests (ctest)"
+cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release -DNEUROSPIKE_WERROR=ON >/dev/null
+cmake --build build/ctest -j "$jobs"
+ctest --test-dir build/ctest --output-on-failure
+
+if [[ -x tools/sanitize.sh ]]; then
+  echo "== C++ tests under ASan + UBSan"
+  bash tools/sanitize.sh
+fi
+if [[ -x tools/fuzz.sh ]]; then
+  echo "== fuzzing the engine (bounded)"
+  bash tools/fuzz.sh
+fi
+
+echo "== Python tests (pytest)"
+.venv/bin/python -m pytest
