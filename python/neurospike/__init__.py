@@ -20,7 +20,7 @@ from .neurons import NeuronPair
 from .plant import Plant, as_plant
 from .result import HybridArc, SimulationResult, SpikeTrain, TimeResponse
 from .signals import PiecewiseLinear
-from .simulate import simulate
+from .simulate import Simulator, simulate
 from . import theory
 from .theory import certify, design, guarantee, guarantee_for
 
@@ -32,6 +32,7 @@ __all__ = [
     "PiecewiseLinear",
     "Plant",
     "SimulationResult",
+    "Simulator",
     "SpikeTrain",
     "Termination",
     "TimeResponse",

@@ -12,8 +12,9 @@ from .neurons import NeuronPair
 from .plant import Plant, as_plant
 from .result import SimulationResult, SpikeTrain
 from .signals import PiecewiseLinear
+from neurospike_cpp import Termination
 
-__all__ = ["simulate", "build_system"]
+__all__ = ["Simulator", "simulate", "build_system"]
 
 
 def _pairs(pairs) -> tuple[NeuronPair, ...]:
@@ -107,11 +108,125 @@ def build_system(plant: Plant, pairs: Sequence[NeuronPair], *, disturbance=None,
     return system, E, noise
 
 
+class Simulator:
+    """A hybrid arc advanced incrementally, keeping its state between calls.
+
+    Takes the same arguments as :func:`simulate` (without the chunking, progress and
+    recording options). ``advance_to(t)`` runs the engine with the GIL released; Ctrl-C stops
+    it promptly with termination ``INTERRUPTED``, keeping the events so far.
+
+    Examples
+    --------
+    >>> import neurospike as ns
+    >>> sim = ns.Simulator(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1),
+    ...                    t_final=20.0, initial_state=[20.0])
+    >>> sim.advance_to(10.0).name, sim.time
+    ('RUNNING', 10.0)
+    >>> sim.advance_to(20.0).name, len(sim.result().spikes)
+    ('T_FINAL', 84)
+    """
+
+    def __init__(self, plant, pairs, t_final, initial_state, *, initial_potentials=None,
+                 max_jumps: int = 10**7, state_bound: float = 1e150, disturbance=None,
+                 disturbance_matrix=None, noise=None, record_events: bool = True,
+                 window_start: float | None = None):
+        import neurospike_cpp as cpp
+
+        plant = as_plant(plant)
+        pairs = _pairs(pairs)
+        t_final = _positive_time(t_final, "t_final")
+        x0 = _vector(initial_state, plant.nstates, "initial_state")
+        K = len(pairs)
+        if initial_potentials is None:
+            xi0 = np.zeros((K, 2))
+        else:
+            try:
+                xi0 = np.array(initial_potentials, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError("initial_potentials must be a real (K, 2) array") from None
+            if xi0.shape == (2,) and K == 1:
+                xi0 = xi0.reshape(1, 2)
+            if xi0.shape != (K, 2):
+                raise ValueError(f"initial_potentials must have shape ({K}, 2), got {xi0.shape}")
+            if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
+                raise ValueError("initial_potentials must be finite and >= 0")
+        if isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral) or max_jumps < 0:
+            raise ValueError(f"max_jumps must be a non-negative integer, got {max_jumps!r}")
+        try:
+            state_bound = float(state_bound)
+        except (TypeError, ValueError):
+            raise ValueError(f"state_bound must be a number, got {state_bound!r}") from None
+        if not state_bound > 0:
+            raise ValueError(f"state_bound must be > 0, got {state_bound}")
+        ws = t_final / 2 if window_start is None else float(window_start)
+        if not math.isfinite(ws):
+            raise ValueError(f"window_start must be finite, got {ws}")
+        system, E, noise = build_system(plant, pairs, disturbance=disturbance,
+                                        disturbance_matrix=disturbance_matrix, noise=noise)
+        self.plant, self.pairs, self.t_final = plant, pairs, t_final
+        self.initial_state, self.initial_potentials = x0, xi0
+        self.disturbance, self.noise, self.disturbance_matrix = disturbance, noise, E
+        self.record_events = bool(record_events)
+        self._system = system
+        self._sim = cpp.Simulator(system, x0, xi0, t_final=t_final, max_jumps=int(max_jumps),
+                                  state_bound=state_bound, record=self.record_events, window_start=ws)
+        self._spikes, self._segments = [], []
+        self._new = None
+
+    @property
+    def time(self) -> float:
+        """Time reached."""
+        return float(self._sim.time)
+
+    @property
+    def jumps(self) -> int:
+        """Jumps (spikes) so far."""
+        return int(self._sim.jumps)
+
+    @property
+    def termination(self):
+        """Why the run stopped, or ``Termination.RUNNING``."""
+        return self._sim.termination
+
+    def advance_to(self, t: float):
+        """Advance to ``min(t, t_final)`` or until the run terminates; return the termination.
+
+        Raises
+        ------
+        ValueError
+            If ``t`` is NaN.
+        """
+        t = float(t)
+        if math.isnan(t):
+            raise ValueError("advance_to: t is NaN")
+        term = self._sim.advance_to(t)
+        sp, sg = self._sim.take_spikes(), self._sim.take_segments()
+        if self.record_events:
+            self._spikes.append(sp)
+            self._segments.append(sg)
+        self._new = (sp, sg)
+        return term
+
+    def result(self) -> SimulationResult:
+        """The arc so far as a :class:`SimulationResult`."""
+        sim = self._sim
+        n, dim = self.plant.nstates, sim.dim
+        sp = _concat(self._spikes, dim)
+        seg = _concat_segments(self._segments, dim, len(sim.watched)) if self.record_events and self._segments else None
+        return SimulationResult(
+            plant=self.plant, pairs=self.pairs, spikes=_spike_train(sp, self.plant, self.pairs, n),
+            termination=sim.termination, t_final=self.t_final, t_end=float(sim.time),
+            initial_state=self.initial_state, final_state=np.array(sim.state),
+            initial_potentials=self.initial_potentials, final_potentials=np.array(sim.potentials),
+            metrics=dict(sim.metrics), disturbance=self.disturbance, noise=self.noise,
+            disturbance_matrix=self.disturbance_matrix, _system=self._system, _segments=seg)
+
+
 def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
              max_jumps: int = 10**7, state_bound: float = 1e150, disturbance=None,
              disturbance_matrix=None, noise=None, record_events: bool = True,
              window_start: float | None = None, progress: bool | Callable = False,
-             recording=None, chunks: int | None = None) -> SimulationResult:
+             recording=None, samples_per_flow: int = 16, chunks: int | None = None) -> SimulationResult:
     """Simulate a plant in closed loop with spiking neuron pairs, with exact event timing.
 
     Flows are computed in closed form and every threshold crossing and output sign switch is
@@ -152,7 +267,10 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
         True shows a progress bar; a callable is called as ``progress(t, t_final, spikes)``
         after every chunk.
     recording : rerun.RecordingStream, optional
-        Stream the run to Rerun chunk by chunk while it is computed.
+        Stream the run to Rerun chunk by chunk while it is computed (see
+        :mod:`neurospike.rerun_log`).
+    samples_per_flow : int, default 16
+        With ``recording``: samples logged strictly inside every flow interval.
     chunks : int, optional
         Number of chunks the horizon is cut into (default 1, or 200 with progress or
         recording). The result does not depend on it.
@@ -174,84 +292,38 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
     >>> round(float(res.spikes.time[0]), 12)
     0.004993750032
     """
-    import neurospike_cpp as cpp
-
-    plant = as_plant(plant)
-    pairs = _pairs(pairs)
-    t_final = _positive_time(t_final, "t_final")
-    x0 = _vector(initial_state, plant.nstates, "initial_state")
-    K = len(pairs)
-    if initial_potentials is None:
-        xi0 = np.zeros((K, 2))
-    else:
-        try:
-            xi0 = np.array(initial_potentials, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError("initial_potentials must be a real (K, 2) array") from None
-        if xi0.shape == (2,) and K == 1:
-            xi0 = xi0.reshape(1, 2)
-        if xi0.shape != (K, 2):
-            raise ValueError(f"initial_potentials must have shape ({K}, 2), got {xi0.shape}")
-        if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
-            raise ValueError("initial_potentials must be finite and >= 0")
-    if isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral) or max_jumps < 0:
-        raise ValueError(f"max_jumps must be a non-negative integer, got {max_jumps!r}")
-    try:
-        state_bound = float(state_bound)
-    except (TypeError, ValueError):
-        raise ValueError(f"state_bound must be a number, got {state_bound!r}") from None
-    if not state_bound > 0:
-        raise ValueError(f"state_bound must be > 0, got {state_bound}")
-    ws = t_final / 2 if window_start is None else float(window_start)
-    if not math.isfinite(ws):
-        raise ValueError(f"window_start must be finite, got {ws}")
-    system, E, noise = build_system(plant, pairs, disturbance=disturbance,
-                                    disturbance_matrix=disturbance_matrix, noise=noise)
+    sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
+                    max_jumps=max_jumps, state_bound=state_bound, disturbance=disturbance,
+                    disturbance_matrix=disturbance_matrix, noise=noise, record_events=record_events,
+                    window_start=window_start)
     if chunks is None:
         chunks = 200 if (progress or recording is not None) else 1
     if isinstance(chunks, bool) or not isinstance(chunks, numbers.Integral) or chunks < 1:
         raise ValueError(f"chunks must be a positive integer, got {chunks!r}")
-
-    sim = cpp.Simulator(system, x0, xi0, t_final=t_final, max_jumps=int(max_jumps),
-                        state_bound=state_bound, record=bool(record_events), window_start=ws)
     streamer = None
     if recording is not None:
         from .rerun_log import RerunStreamer
 
-        streamer = RerunStreamer(recording, plant=plant, pairs=pairs, t_final=t_final,
-                                 disturbance=disturbance, noise=noise)
-    spikes_parts, seg_parts = [], []
-    bar = _progress(progress, t_final)
+        streamer = RerunStreamer(recording, sim.plant, sim.pairs, t_final=sim.t_final,
+                                 initial_state=sim.initial_state, initial_potentials=sim.initial_potentials,
+                                 disturbance=sim.disturbance, noise=sim.noise, samples_per_flow=samples_per_flow)
+    bar = _progress(progress, sim.t_final)
     try:
         for c in range(1, int(chunks) + 1):
-            target = t_final if c == chunks else t_final * c / chunks
+            target = sim.t_final if c == chunks else sim.t_final * c / chunks
             term = sim.advance_to(target)
-            sp = sim.take_spikes()
-            sg = sim.take_segments()
-            if record_events:
-                spikes_parts.append(sp)
-                seg_parts.append(sg)
             if streamer is not None:
-                streamer.send_chunk(system=system, spikes=sp, segments=sg, t_end=sim.time,
-                                    state=np.asarray(sim.augmented_state))
+                sp, sg = sim._new
+                streamer.send_chunk(system=sim._system, spikes=sp, segments=sg, t_end=sim.time,
+                                    state=np.asarray(sim._sim.augmented_state))
             if bar is not None:
-                bar(sim.time, t_final, sim.jumps)
-            if term != cpp.Termination.RUNNING:
+                bar(sim.time, sim.t_final, sim.jumps)
+            if term != Termination.RUNNING:
                 break
     finally:
         if bar is not None and hasattr(bar, "close"):
             bar.close()
-
-    n = plant.nstates
-    dim = sim.dim
-    sp = _concat(spikes_parts, dim)
-    seg = _concat_segments(seg_parts, dim, len(sim.watched)) if record_events else None
-    spikes = _spike_train(sp, plant, pairs, n)
-    result = SimulationResult(
-        plant=plant, pairs=pairs, spikes=spikes, termination=sim.termination, t_final=t_final,
-        t_end=float(sim.time), initial_state=x0, final_state=np.array(sim.state),
-        initial_potentials=xi0, final_potentials=np.array(sim.potentials), metrics=dict(sim.metrics),
-        disturbance=disturbance, noise=noise, disturbance_matrix=E, _system=system, _segments=seg)
+    result = sim.result()
     if streamer is not None:
         streamer.finish(result)
     return result
