@@ -230,7 +230,10 @@ Termination Simulator::advance_to(double t_target, const std::function<bool()>& 
       update_next_break();
       segment_due_ = true;
     }
-    double h = std::min(flow_.max_step(), remaining);
+    // Steps no longer than the flow's rigorous limit; after an event, about four times the
+    // time to it, so that fast spiking uses short, low-order expansions instead of long steps
+    // cut short at the first event.
+    double h = std::min({flow_.max_step(), h_hint_, remaining});
     bool to_break = false;
     if (signals && next_break_ < std::numeric_limits<double>::infinity()) {
       const double to_bp = (next_break_ - t_hi_) - t_lo_;
@@ -323,6 +326,7 @@ Termination Simulator::advance_to(double t_target, const std::function<bool()>& 
     } else {
       advance_time(h * tau);
     }
+    h_hint_ = event ? std::max(4.0 * h * tau, 1e-3 * flow_.max_step()) : 2.0 * h;
     if (event) {
       for (std::size_t fi = 0; fi < cand_.size(); ++fi)
         if (cand_[fi] <= best + tol(best)) must_fire_[fi] = 1;

@@ -14,7 +14,6 @@ def _readonly(*arrays):
         a.setflags(write=False)
 
 
-@dataclass(frozen=True, eq=False)
 class SpikeTrain:
     """Every spike of a run, in order of occurrence (one entry per jump).
 
@@ -33,24 +32,69 @@ class SpikeTrain:
     state_before, state_after : ndarray, shape (N, n)
         x(t_j, j-1) and x(t_j, j).
     potentials_before, potentials_after : ndarray, shape (N, K, 2)
+
+    All arrays are read-only; the derived ones are computed on first access, so that short
+    runs pay only for what they read.
     """
 
-    time: np.ndarray
-    pair: np.ndarray
-    neuron: np.ndarray
-    jump: np.ndarray
-    input: np.ndarray
-    state_before: np.ndarray
-    state_after: np.ndarray
-    potentials_before: np.ndarray
-    potentials_after: np.ndarray
+    def __init__(self, time, pair, neuron, jump, z_before, *, B, alpha, inputs, nstates):
+        self.time = _ro(time)
+        self.pair = _ro(pair.astype(np.int64, copy=False))
+        self.neuron = _ro(neuron.astype(np.int64, copy=False))
+        self.jump = _ro(jump.astype(np.int64, copy=False))
+        self._z = z_before
+        self._B, self._alpha, self._inputs, self._n = B, alpha, inputs, nstates
+        self._cache = {}
 
     def __len__(self) -> int:
         return int(self.time.size)
 
+    def __repr__(self) -> str:
+        return f"SpikeTrain({len(self)} spikes)"
+
+    def _get(self, key, make):
+        if key not in self._cache:
+            self._cache[key] = _ro(make())
+        return self._cache[key]
+
+    @property
+    def input(self) -> np.ndarray:
+        a = self._alpha
+        return self._get("input", lambda: np.where(self.neuron == 1, -a[self.pair, 0], a[self.pair, 1])
+                         if len(self) else np.zeros(0))
+
+    @property
+    def state_before(self) -> np.ndarray:
+        return self._get("xb", lambda: np.array(self._z[:, :self._n]))
+
+    @property
+    def state_after(self) -> np.ndarray:
+        def make():
+            kick = self._B[:, self._inputs[self.pair]].T * self.input[:, None]
+            return self.state_before + kick
+        return self._get("xa", make)
+
+    @property
+    def potentials_before(self) -> np.ndarray:
+        K = self._alpha.shape[0]
+        return self._get("pb", lambda: np.array(self._z[:, self._n:self._n + 2 * K]).reshape(len(self), K, 2))
+
+    @property
+    def potentials_after(self) -> np.ndarray:
+        def make():
+            p = self.potentials_before.copy()
+            p[np.arange(len(self)), self.pair, self.neuron - 1] = 0.0
+            return p
+        return self._get("pa", make)
+
     def inter_spike_times(self) -> np.ndarray:
         """Differences of consecutive spike times, shape (N - 1,)."""
         return np.diff(self.time)
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 @dataclass(frozen=True, eq=False)

@@ -330,40 +330,29 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
 
 
 def _concat(parts, dim):
-    keys = ("time", "pair", "neuron", "jump")
+    if len(parts) == 1:
+        return parts[0]
     if not parts:
         return {"time": np.zeros(0), "pair": np.zeros(0, np.int32), "neuron": np.zeros(0, np.int32),
                 "jump": np.zeros(0, np.int64), "z_before": np.zeros((0, dim))}
-    out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
+    out = {k: np.concatenate([p[k] for p in parts]) for k in ("time", "pair", "neuron", "jump")}
     out["z_before"] = np.concatenate([p["z_before"].reshape(-1, dim) for p in parts], axis=0)
     return out
 
 
 def _concat_segments(parts, dim, nw):
+    if len(parts) == 1:
+        return parts[0]
     return {"time": np.concatenate([p["time"] for p in parts]),
             "z": np.ascontiguousarray(np.concatenate([p["z"].reshape(-1, dim) for p in parts], axis=0)),
             "sign": np.ascontiguousarray(np.concatenate([p["sign"].reshape(-1, nw) for p in parts], axis=0))}
 
 
 def _spike_train(sp, plant: Plant, pairs, n: int) -> SpikeTrain:
-    N = sp["time"].size
-    K = len(pairs)
-    zb = sp["z_before"]
-    x_before = zb[:, :n].copy()
-    xi_before = zb[:, n:n + 2 * K].reshape(N, K, 2).copy()
-    pair = sp["pair"].astype(np.int64)
-    neuron = sp["neuron"].astype(np.int64)
-    alpha = np.array([p.alpha for p in pairs]).reshape(K, 2)
+    alpha = np.array([p.alpha for p in pairs], dtype=float).reshape(len(pairs), 2)
     inputs = np.array([p.input for p in pairs], dtype=np.int64)
-    u = np.where(neuron == 1, -alpha[pair, 0], alpha[pair, 1]) if N else np.zeros(0)
-    x_after = x_before + plant.B[:, inputs[pair]].T * u[:, None] if N else x_before.copy()
-    xi_after = xi_before.copy()
-    if N:
-        xi_after[np.arange(N), pair, neuron - 1] = 0.0
-    arrays = (sp["time"], pair, neuron, sp["jump"].astype(np.int64), u, x_before, x_after, xi_before, xi_after)
-    for a in arrays:
-        a.setflags(write=False)
-    return SpikeTrain(*arrays)
+    return SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"],
+                      B=plant.B, alpha=alpha, inputs=inputs, nstates=n)
 
 
 def _progress(progress, t_final):

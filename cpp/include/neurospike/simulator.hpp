@@ -106,6 +106,7 @@ class Simulator {
   std::vector<std::int8_t> pattern_;
   bool segment_due_ = true;
   double next_break_ = std::numeric_limits<double>::infinity();
+  double h_hint_ = std::numeric_limits<double>::infinity();
   std::vector<char> must_fire_;
   std::vector<double> cand_;  // per potential: zero found in this step (tau), or > 1
   SpikeLog spikes_;
