@@ -47,6 +47,12 @@ Flow::Flow(const System& system)
     row_norm_C_[static_cast<std::size_t>(w)] = Cw_.row(w).cwiseAbs().sum();
   }
   normA_ = system.A.cwiseAbs().rowwise().sum().maxCoeff();
+  At_.resize(static_cast<std::size_t>(n_ * n_));
+  for (Eigen::Index i = 0; i < n_; ++i)
+    for (Eigen::Index j = 0; j < n_; ++j) At_[static_cast<std::size_t>(i * n_ + j)] = system.A(i, j);
+  Cw_rows_.resize(static_cast<std::size_t>(nw * n_));
+  for (Eigen::Index w = 0; w < nw; ++w)
+    for (Eigen::Index j = 0; j < n_; ++j) Cw_rows_[static_cast<std::size_t>(w * n_ + j)] = Cw_(w, j);
   ev0_ = Eigen::VectorXd::Zero(n_);
   ev1_ = Eigen::VectorXd::Zero(n_);
   w0_ = Eigen::VectorXd::Zero(system.C.rows());
@@ -59,7 +65,6 @@ Flow::Flow(const System& system)
   sign_.assign(static_cast<std::size_t>(nw), 0);
   zero_order_.assign(static_cast<std::size_t>(nw), -1);
   yrad_.assign(static_cast<std::size_t>(nw), 0.0);
-  scratch_.assign(static_cast<std::size_t>(n_), 0.0);
   set_piece(0.0);
 }
 
@@ -70,6 +75,8 @@ void Flow::set_piece(double t) {
       sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v0_, v1_);
       ev0_.noalias() = sys_->E * v0_;
       ev1_.noalias() = sys_->E * v1_;
+      ev0_norm_ = ev0_.cwiseAbs().maxCoeff();
+      ev1_norm_ = ev1_.cwiseAbs().maxCoeff();
     }
     if (!sys_->noise.empty()) sys_->noise.value_and_slope(sys_->noise.piece(t), t, w0_, w1_);
   }
@@ -103,35 +110,35 @@ void Flow::extend_x(int m) {
   const double hm = h_ / m;
   const double* prev = coeff(m - 1);
   double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_;
-  const Eigen::MatrixXd& A = sys_->A;
-  for (Eigen::Index i = 0; i < n_; ++i) {
-    double s = 0.0;
-    for (Eigen::Index j = 0; j < n_; ++j) s += A(i, j) * prev[j];
-    scratch_[static_cast<std::size_t>(i)] = s;
-  }
+  const double* At = At_.data();  // row-major copy of A: row i is contiguous
   double extra_mag = 0.0;
-  if (signals_) {
+  if (signals_ && m <= 2) {
     const double c_prev = prev[dim_ - 1];
-    if (m == 1) {
-      for (Eigen::Index i = 0; i < n_; ++i)
-        scratch_[static_cast<std::size_t>(i)] += ev0_[i] + ev1_[i] * c_prev;
-      extra_mag = ev0_.cwiseAbs().maxCoeff() + ev1_.cwiseAbs().maxCoeff() * std::abs(c_prev);
-    } else if (m == 2) {
-      for (Eigen::Index i = 0; i < n_; ++i) scratch_[static_cast<std::size_t>(i)] += ev1_[i] * c_prev;
-      extra_mag = ev1_.cwiseAbs().maxCoeff() * std::abs(c_prev);
+    for (Eigen::Index i = 0; i < n_; ++i) {
+      double s = 0.0;
+      for (Eigen::Index j = 0; j < n_; ++j) s += At[i * n_ + j] * prev[j];
+      s += (m == 1) ? ev0_[i] + ev1_[i] * c_prev : ev1_[i] * c_prev;
+      cur[i] = hm * s;
     }
-    cur[dim_ - 1] = (m == 1) ? h_ : 0.0;
+    extra_mag = (m == 1) ? ev0_norm_ + ev1_norm_ * std::abs(c_prev) : ev1_norm_ * std::abs(c_prev);
+  } else {
+    for (Eigen::Index i = 0; i < n_; ++i) {
+      double s = 0.0;
+      for (Eigen::Index j = 0; j < n_; ++j) s += At[i * n_ + j] * prev[j];
+      cur[i] = hm * s;
+    }
   }
-  for (Eigen::Index i = 0; i < n_; ++i) cur[i] = hm * scratch_[static_cast<std::size_t>(i)];
-  xmag_[static_cast<std::size_t>(m)] =
-      hm * (normA_ * xmag_[static_cast<std::size_t>(m - 1)] + extra_mag);
+  if (signals_) cur[dim_ - 1] = (m == 1) ? h_ : 0.0;
+  xmag_[static_cast<std::size_t>(m)] = hm * (normA_ * xmag_[static_cast<std::size_t>(m - 1)] + extra_mag);
   // Watched outputs at this order.
   const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
+  const double* Cw = Cw_rows_.data();
+  double* Ym = Y_.data() + m;  // Y_ is (kMaxOrder + 1) x nw, column-major
   for (Eigen::Index w = 0; w < nw; ++w) {
     double y = 0.0;
-    for (Eigen::Index j = 0; j < n_; ++j) y += Cw_(w, j) * cur[j];
+    for (Eigen::Index j = 0; j < n_; ++j) y += Cw[w * n_ + j] * cur[j];
     if (signals_ && m == 1) y += w1_[watched_[static_cast<std::size_t>(w)]] * h_;
-    Y_(m, w) = y;
+    Ym[w * (kMaxOrder + 1)] = y;
   }
 }
 

@@ -81,6 +81,8 @@ class Flow {
   Eigen::MatrixXd Cw_;  // watched rows of C
   Eigen::VectorXd ev0_, ev1_, w0_, w1_;  // E v0, E v1 (n); w0, w1 (all outputs)
   Eigen::VectorXd v0_, v1_;
+  double ev0_norm_ = 0.0, ev1_norm_ = 0.0;
+  std::vector<double> At_, Cw_rows_;  // row-major copies for the inner loops
   double piece_start_ = 0.0;
   double normA_ = 0.0, max_step_ = 0.0;
   std::vector<double> row_norm_C_;  // ||C_o||_1 for watched rows
@@ -93,7 +95,6 @@ class Flow {
   std::vector<double> yrad_;
   int order_x_ = 0, order_ = 0;
   double h_ = 0.0, tail_ = 0.0, theta_ = 0.0, x_tail_ = 0.0;
-  std::vector<double> scratch_;
 
   void extend_x(int m);
 };
