@@ -21,6 +21,9 @@ from .plant import Plant, as_plant
 from .result import HybridArc, SimulationResult, SpikeTrain, TimeResponse
 from .signals import PiecewiseLinear
 from .simulate import Simulator, simulate
+from .plot import plot_run
+from .rerun_log import RerunStreamer, log_to_rerun
+from .scenarios import Scenario, ScenarioError, load_scenario
 from . import theory
 from .theory import certify, design, guarantee, guarantee_for
 
@@ -28,6 +31,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "HybridArc",
+    "RerunStreamer",
+    "Scenario",
+    "ScenarioError",
     "NeuronPair",
     "PiecewiseLinear",
     "Plant",
@@ -41,6 +47,9 @@ __all__ = [
     "design",
     "guarantee",
     "guarantee_for",
+    "load_scenario",
+    "log_to_rerun",
+    "plot_run",
     "simulate",
     "theory",
 ]

@@ -238,13 +238,20 @@ def _simulate(scenario, *, progress: bool, console=None, recording=None, rerun_o
     extra: dict[str, Any] = {}
     streamed = False
     if recording is not None and "recording" in params:
-        opts = dict(rerun_options or {})
-        if "rerun_options" in params:
-            extra["recording"] = recording
-            extra["rerun_options"] = opts
-            streamed = True
-        elif all(_STREAMER_DEFAULTS.get(k, object()) == v for k, v in opts.items() if k != "stats"):
-            extra["recording"] = recording
+        # each streamer option goes as a keyword of ns.simulate if it has one, else in rerun_options= if that
+        # exists, else it must be the streamer's default (or the run is logged afterwards instead)
+        direct, rest, ok = {}, {}, True
+        for k, v in (rerun_options or {}).items():
+            if k in params and k not in ("recording", "progress"):
+                direct[k] = v
+            elif "rerun_options" in params:
+                rest[k] = v
+            elif k != "stats" and _STREAMER_DEFAULTS.get(k, object()) != v:
+                ok = False
+        if ok:
+            extra.update(direct, recording=recording)
+            if rest:
+                extra["rerun_options"] = rest
             streamed = True
     if not (progress and "progress" in params):
         return scenario.simulate(**extra), streamed

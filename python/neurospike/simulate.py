@@ -226,7 +226,8 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
              max_jumps: int = 10**7, state_bound: float = 1e150, disturbance=None,
              disturbance_matrix=None, noise=None, record_events: bool = True,
              window_start: float | None = None, progress: bool | Callable = False,
-             recording=None, samples_per_flow: int = 16, chunks: int | None = None) -> SimulationResult:
+             recording=None, samples_per_flow: int = 16, rerun_options: dict | None = None,
+             chunks: int | None = None) -> SimulationResult:
     """Simulate a plant in closed loop with spiking neuron pairs, with exact event timing.
 
     Flows are computed in closed form and every threshold crossing and output sign switch is
@@ -271,6 +272,9 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
         :mod:`neurospike.rerun_log`).
     samples_per_flow : int, default 16
         With ``recording``: samples logged strictly inside every flow interval.
+    rerun_options : dict, optional
+        With ``recording``: further keyword arguments of
+        :class:`neurospike.rerun_log.RerunStreamer` (``zoom``, ``max_rows``, ``stats``, ...).
     chunks : int, optional
         Number of chunks the horizon is cut into (default 1, or 200 with progress or
         recording). The result does not depend on it.
@@ -300,13 +304,18 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
         chunks = 200 if (progress or recording is not None) else 1
     if isinstance(chunks, bool) or not isinstance(chunks, numbers.Integral) or chunks < 1:
         raise ValueError(f"chunks must be a positive integer, got {chunks!r}")
+    if recording is not None and not record_events:
+        raise ValueError("recording= needs the flow segments: use record_events=True")
+    if rerun_options is not None and recording is None:
+        raise ValueError("rerun_options given without a recording")
     streamer = None
     if recording is not None:
         from .rerun_log import RerunStreamer
 
         streamer = RerunStreamer(recording, sim.plant, sim.pairs, t_final=sim.t_final,
                                  initial_state=sim.initial_state, initial_potentials=sim.initial_potentials,
-                                 disturbance=sim.disturbance, noise=sim.noise, samples_per_flow=samples_per_flow)
+                                 disturbance=sim.disturbance, noise=sim.noise, samples_per_flow=samples_per_flow,
+                                 **(rerun_options or {}))
     bar = _progress(progress, sim.t_final)
     try:
         for c in range(1, int(chunks) + 1):

@@ -330,8 +330,9 @@ def test_connect_streams_to_a_running_server(tmp_path):
         pytest.skip("rerun executable not available")
     port = _free_port()
     received = tmp_path / "received.rrd"
+    # own session: `rerun` may be a launcher that starts the real binary as a child; stop the whole group
     recv = subprocess.Popen([exe, "--save", str(received), "--port", str(port)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         if not _wait_port(port, 20):
             pytest.skip("rerun --save receiver did not start")
@@ -343,8 +344,17 @@ def test_connect_streams_to_a_running_server(tmp_path):
         assert not (tmp_path / "paper.rrd").exists()  # a viewer sink replaces the default file
         time.sleep(1.0)
     finally:
-        recv.terminate()
-        recv.wait(timeout=30)
+        import signal
+
+        try:
+            os.killpg(recv.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+        try:
+            recv.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(recv.pid, signal.SIGKILL)
+            recv.wait(timeout=30)
     import rerun.chunk as rrc
 
     with warnings.catch_warnings():
