@@ -1,4 +1,5 @@
 // Bindings of the simulator, its logs and the arc sampler. Long calls release the GIL.
+#include "neurospike/flow.hpp"
 #include "neurospike/sample.hpp"
 #include "neurospike/simulator.hpp"
 
@@ -9,6 +10,7 @@
 #include <pybind11/stl.h>
 
 #include <cstring>
+#include <string>
 
 namespace py = pybind11;
 using namespace neurospike;
@@ -143,20 +145,25 @@ with signals) is the time since the current signal piece began.
 
   m.def(
       "sample_arc",
-      [](const System& system, std::vector<double> segment_time,
-         const Eigen::Ref<const RowMatrix>& segment_z,
+      [](const System& system, py::array_t<double, py::array::c_style | py::array::forcecast> segment_time,
+         py::array_t<double, py::array::c_style | py::array::forcecast> segment_z,
          py::array_t<std::int8_t, py::array::c_style | py::array::forcecast> segment_sign,
          double t_end, const Eigen::Ref<const Eigen::VectorXd>& times) {
-        SegmentLog log;
-        log.time = std::move(segment_time);
-        log.z.assign(segment_z.data(), segment_z.data() + segment_z.size());
-        log.sign.assign(segment_sign.data(), segment_sign.data() + segment_sign.size());
-        if (static_cast<std::size_t>(segment_z.rows()) != log.time.size())
-          throw std::invalid_argument("segment_z must have one row per segment time");
+        // The segment arrays are borrowed, not copied: a long run has millions of them.
+        const Flow flow(system);
+        const py::ssize_t S = segment_time.ndim() == 1 ? segment_time.shape(0) : -1;
+        if (S < 0 || segment_z.ndim() != 2 || segment_z.shape(0) != S ||
+            segment_z.shape(1) != static_cast<py::ssize_t>(flow.dim()) || segment_sign.ndim() != 2 ||
+            segment_sign.shape(0) != S ||
+            segment_sign.shape(1) != static_cast<py::ssize_t>(flow.watched().size()))
+          throw std::invalid_argument("segment_time (S,), segment_z (S, " + std::to_string(flow.dim()) +
+                                      ") and segment_sign (S, " + std::to_string(flow.watched().size()) +
+                                      ") do not match");
+        SegmentView v{segment_time.data(), segment_z.data(), segment_sign.data(), static_cast<std::size_t>(S)};
         Samples s;
         {
           py::gil_scoped_release release;
-          s = sample_arc(system, log, t_end, times);
+          s = sample_arc(system, v, t_end, times);
         }
         py::dict d;
         d["states"] = s.states;

@@ -11,7 +11,7 @@
 
 namespace neurospike {
 
-Samples sample_arc(const System& system, const SegmentLog& segments, double t_end,
+Samples sample_arc(const System& system, const SegmentView& segments, double t_end,
                    const Eigen::Ref<const Eigen::VectorXd>& times) {
   system.validate();
   Flow flow(system);
@@ -20,11 +20,9 @@ Samples sample_arc(const System& system, const SegmentLog& segments, double t_en
   const Eigen::Index p = system.C.rows();
   const Eigen::Index dim = flow.dim();
   const std::size_t nw = flow.watched().size();
-  const std::size_t S = segments.size();
+  const std::size_t S = segments.size;
   if (S == 0) throw std::invalid_argument("the arc has no recorded segments (record=False?)");
-  if (segments.z.size() != S * static_cast<std::size_t>(dim) || segments.sign.size() != S * nw)
-    throw std::invalid_argument("segment log does not match the system's dimensions");
-  const double t0 = segments.time.front();
+  const double t0 = segments.time[0];
   const Eigen::Index T = times.size();
   for (Eigen::Index q = 0; q < T; ++q)
     if (!(times[q] >= t0 && times[q] <= t_end))
@@ -51,17 +49,16 @@ Samples sample_arc(const System& system, const SegmentLog& segments, double t_en
     const double t = times[q];
     // Last segment starting at or before t: at a jump instant, the post-jump one.
     const std::size_t s = static_cast<std::size_t>(
-        std::upper_bound(segments.time.begin(), segments.time.end(), t) - segments.time.begin() - 1);
+        std::upper_bound(segments.time, segments.time + S, t) - segments.time - 1);
     if (s != current) {
       current = s;
       tz = segments.time[s];
-      std::copy(segments.z.begin() + static_cast<std::ptrdiff_t>(s * static_cast<std::size_t>(dim)),
-                segments.z.begin() + static_cast<std::ptrdiff_t>((s + 1) * static_cast<std::size_t>(dim)),
-                z.data());
+      std::copy(segments.z + s * static_cast<std::size_t>(dim),
+                segments.z + (s + 1) * static_cast<std::size_t>(dim), z.data());
       flow.set_piece(tz);
       if (system.has_signals()) z[dim - 1] = 0.0;  // c counts from the piece origin just set
     }
-    flow.propagate(z.data(), segments.sign.data() + s * nw, t - tz);
+    flow.propagate(z.data(), segments.sign + s * nw, t - tz);
     tz = t;
     out.states.row(q) = z.head(n).transpose();
     out.potentials.row(q) = z.segment(n, 2 * K).transpose();

@@ -232,7 +232,7 @@ class SimulationResult:
         if t.size and (t.min() < 0 or t.max() > self.t_end):
             raise ValueError(f"timepts must lie in [0, t_end = {self.t_end}], got [{t.min()}, {t.max()}]")
         seg = self._segments
-        out = cpp.sample_arc(self._system, seg["time"].tolist(), seg["z"], seg["sign"], self.t_end, t)
+        out = cpp.sample_arc(self._system, seg["time"], seg["z"], seg["sign"], self.t_end, t)
         K = len(self.pairs)
         pot = out["potentials"].T.reshape(K, 2, t.size)
         dist = self.disturbance(t).T if self.disturbance is not None else None

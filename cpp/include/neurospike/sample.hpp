@@ -6,6 +6,9 @@
 
 #include <Eigen/Dense>
 
+#include <cstddef>
+#include <cstdint>
+
 namespace neurospike {
 
 // Row-major (samples x columns) so that numpy receives C-contiguous arrays.
@@ -18,10 +21,23 @@ struct Samples {
   RowMatrix true_outputs;   // (T, p) C x
 };
 
+// Borrowed view of recorded flow segments (see SegmentLog), so that callers holding them in
+// their own arrays need not copy millions of segments to sample a few times.
+struct SegmentView {
+  const double* time = nullptr;
+  const double* z = nullptr;            // size * dim
+  const std::int8_t* sign = nullptr;    // size * watched
+  std::size_t size = 0;
+};
+
+inline SegmentView view(const SegmentLog& log) {
+  return {log.time.data(), log.z.data(), log.sign.data(), log.size()};
+}
+
 // Values at `times` (any order, each within [segments.time[0], t_end]) of the arc whose
 // segments were recorded by a Simulator on `system`. At a jump instant the post-jump value is
 // returned. Throws std::invalid_argument for times outside the recorded range or NaN.
-Samples sample_arc(const System& system, const SegmentLog& segments, double t_end,
+Samples sample_arc(const System& system, const SegmentView& segments, double t_end,
                    const Eigen::Ref<const Eigen::VectorXd>& times);
 
 }  // namespace neurospike
