@@ -334,7 +334,7 @@ def _cmd_run(args) -> int:
     if args.json:
         print(json.dumps(_json_safe(summary), indent=2))
     else:
-        _print_summary(out_console, sc.name, summary, [("output", n) for n in notes])
+        _print_summary(out_console, sc.name, summary, _theorem_rows(sc) + [("output", n) for n in notes])
     if args.serve:
         web = next(n for n in notes if n.startswith("web viewer"))
         err_console.print(f"Serving the recording, {web} -- press Ctrl-C to stop", highlight=False, soft_wrap=True)
@@ -396,6 +396,25 @@ def _cmd_list(args) -> int:
     return 0
 
 
+def _theorem_rows(sc) -> list[tuple[str, str]]:
+    """Theorem 1's figures beside the run's, for scalar plants it applies to (else nothing)."""
+    from . import theory
+
+    x0 = sc.x0()
+    if sc.plant.nstates != 1 or x0.size != 1:
+        return []
+    try:
+        g = theory.guarantee_for(sc.plant, sc.pairs, x0=float(abs(x0[0])))
+    except ValueError as e:
+        return [("Theorem 1", _one_line(e))]
+    verdict = "conditions hold" if g.holds else "conditions fail: " + ", ".join(
+        c.name for c in g.conditions if not c.holds)
+    return [("Theorem 1 (rho = %.3g)" % g.rho, verdict),
+            ("guaranteed ultimate bound 2 alpha", _fmt_num(g.ultimate_bound)),
+            ("guaranteed dwell time tau", _fmt_num(g.tau, " s")),
+            ("guaranteed region |x(0)| <=", _fmt_num(g.region))]
+
+
 def _cmd_guarantee(args) -> int:
     """Guarantees of the paper's theorem for a scenario.
 
@@ -408,14 +427,17 @@ def _cmd_guarantee(args) -> int:
         raise CliError("guarantee: neurospike.theory is not available in this installation") from None
     sc = _load(args.scenario)
     try:
-        report_fn = getattr(theory, "guarantee_report", None)
-        if report_fn is not None:
-            report = report_fn(sc)
-        else:
-            x0 = sc.x0()
-            report = theory.guarantee_for(sc.plant, sc.pairs, x0=float(abs(x0[0])) if x0.size == 1 else None)
+        x0 = sc.x0()
+        report = theory.guarantee_for(sc.plant, sc.pairs, x0=float(abs(x0[0])) if x0.size == 1 else None)
     except ValueError as e:  # theory.NotApplicableError is a ValueError
         raise CliError(f"{sc.name}: {_one_line(e)}") from None
+    # The run's own figures beside the guaranteed ones: the theorem is only worth what it
+    # predicts about runs like this one.
+    run = sc.simulate(record_events=True)
+    emp = theory.empirical(run, steady_from=sc.steady_state[0])
+    if not args.json:
+        print(theory.format_guarantee(report, empirical=emp))
+        return 0
     if args.json:
         import dataclasses
 

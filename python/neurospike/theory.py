@@ -1410,8 +1410,9 @@ def empirical(result: Any, *, steady_from: Optional[float] = None) -> Empirical:
     tail = pts_t >= t_ss
     ub = float(np.max(pts_x[tail])) if np.any(tail) else math.nan
     gaps = np.diff(times)
-    ss_times = times[times >= t_ss]
-    ss_gaps = np.diff(ss_times)
+    # Steady-state intervals are those ending in the window, as in res.summary() and the
+    # engine's metrics (the paper's 0.341 s is read this way with the window at t = 10 s).
+    ss_gaps = gaps[times[1:] >= t_ss] if gaps.size else gaps
     return Empirical(
         x0=float(np.max(np.abs(x_init))),
         max_state=float(np.max(pts_x)),
