@@ -21,6 +21,7 @@ from .plant import Plant, as_plant
 from .result import HybridArc, SimulationResult, SpikeTrain, TimeResponse
 from .signals import PiecewiseLinear
 from .simulate import Simulator, simulate
+from .sweep import SweepBase, sweep  # noqa: E402  (the function shadows the module name on purpose)
 from .plot import plot_run
 from .rerun_log import RerunStreamer, log_to_rerun
 from .scenarios import Scenario, ScenarioError, load_scenario
@@ -28,6 +29,7 @@ from . import theory
 from .theory import certify, design, guarantee, guarantee_for
 
 __version__ = "0.1.0"
+
 
 __all__ = [
     "HybridArc",
@@ -38,6 +40,7 @@ __all__ = [
     "PiecewiseLinear",
     "Plant",
     "SimulationResult",
+    "SweepBase",
     "Simulator",
     "SpikeTrain",
     "Termination",
@@ -51,5 +54,6 @@ __all__ = [
     "log_to_rerun",
     "plot_run",
     "simulate",
+    "sweep",
     "theory",
 ]

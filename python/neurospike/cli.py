@@ -35,6 +35,15 @@ _STREAMER_DEFAULTS = {"samples_per_flow": 16, "max_rows": DEFAULT_MAX_ROWS}
 EXTRA_COMMANDS: list[Callable[[Any], None]] = []
 
 
+def _add_sweep(sub) -> None:
+    from .cli_sweep import add_sweep_parser
+
+    add_sweep_parser(sub)
+
+
+EXTRA_COMMANDS.append(_add_sweep)
+
+
 class CliError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
