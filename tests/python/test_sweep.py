@@ -10,7 +10,9 @@ import pandas as pd
 import pytest
 
 import neurospike as ns
-from neurospike import sweep as sweep_mod
+import importlib
+
+sweep_mod = importlib.import_module("neurospike.sweep")  # the module; ns.sweep is the function
 from neurospike import theory
 from neurospike.sweep import SweepBase, parameter_names, row_arguments, sweep
 
