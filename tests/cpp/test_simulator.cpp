@@ -151,7 +151,7 @@ TEST(Simulator, SampleReproducesClosedFormBetweenSpikes) {
   const double x_after = sp.z_before[1 * 3] - 0.5 * (sp.neuron[1] == 1 ? 1 : -1);
   Eigen::VectorXd times(2);
   times << 0.5 * (t1 + t2), t1;
-  Samples smp = sample_arc(sim.system(), sim.segments(), sim.time(), times);
+  Samples smp = sample_arc(sim.system(), view(sim.segments()), sim.time(), times);
   EXPECT_NEAR(smp.states(0, 0), x_after * std::exp(0.5 * (t2 - t1)), 1e-13);
   EXPECT_NEAR(smp.states(1, 0), x_after, 1e-15);  // post-jump value at the jump instant
 }
