@@ -231,11 +231,16 @@ void Flow::expand_potentials(const std::int8_t* sign) {
   for (Eigen::Index i = 0; i < dim_; ++i) kp += std::abs(last[i]);
   tail_ = kp * theta_ / (order_ + 1 - theta_);
   if (order_ == kMaxOrder) tail_ += kp;  // did not converge to negligible: keep the last term as slack
+  // Outputs see only x (and the signal clock, whose series is exact), and the x block's own
+  // series obeys the same ratio bound, so their enclosure uses the x part of K_p alone: a tiny
+  // output must not inherit the tail of large potentials next to it.
+  double kx = 0.0;
+  for (Eigen::Index i = 0; i < n_; ++i) kx += std::abs(last[i]);
+  double x_tail = kx * theta_ / (order_ + 1 - theta_);
+  if (order_ == kMaxOrder) x_tail += kx;
   const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
-  for (Eigen::Index w = 0; w < nw; ++w) {
-    double rad = row_norm_C_[static_cast<std::size_t>(w)];
-    yrad_[static_cast<std::size_t>(w)] = rad * tail_;
-  }
+  for (Eigen::Index w = 0; w < nw; ++w)
+    yrad_[static_cast<std::size_t>(w)] = row_norm_C_[static_cast<std::size_t>(w)] * x_tail;
 }
 
 void Flow::evaluate(double tau, double* z) const {

@@ -23,6 +23,9 @@ Samples sample_arc(const System& system, const SegmentView& segments, double t_e
   const std::size_t S = segments.size;
   if (S == 0) throw std::invalid_argument("the arc has no recorded segments (record=False?)");
   const double t0 = segments.time[0];
+  if (!std::isfinite(t_end) || !std::isfinite(t0) || t_end < t0)
+    throw std::invalid_argument("t_end must be finite and >= the first segment time, got " +
+                                std::to_string(t_end));
   const Eigen::Index T = times.size();
   for (Eigen::Index q = 0; q < T; ++q)
     if (!(times[q] >= t0 && times[q] <= t_end))

@@ -91,7 +91,18 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   metrics_.window_start = window_start;
   flow_.set_piece(0.0);
   update_next_break();
+  // Steps are at most 1 / ||M||_inf long; refuse horizons that would need more steps than
+  // could ever run (a leak or gain of 1e300, say) instead of appearing to hang.
+  const double steps_needed = opt_.t_final / flow_.max_step();
+  if (steps_needed > 1e12) {
+    std::ostringstream s;
+    s << "the closed loop's rate ||M||_inf = " << 1.0 / flow_.max_step() << " needs about "
+      << steps_needed << " steps to reach t_final = " << opt_.t_final
+      << " (more than 1e12): rescale time or the plant/neuron parameters";
+    throw std::invalid_argument(s.str());
+  }
   note_state_for_metrics();
+  check_state();  // an initial state beyond state_bound stops the run at t = 0
 }
 
 Eigen::MatrixXd Simulator::potentials() const {
@@ -199,7 +210,23 @@ bool Simulator::fire_ready() {
   return true;
 }
 
+void Simulator::flush_segment() {
+  // After the last jumps of a call, so that sampling at the end time gives the post-jump state.
+  if (segment_due_ && opt_.record) {
+    segments_.time.push_back(t_hi_);
+    segments_.z.insert(segments_.z.end(), z_.data(), z_.data() + z_.size());
+    segments_.sign.insert(segments_.sign.end(), pattern_.begin(), pattern_.end());
+  }
+  segment_due_ = false;
+}
+
 Termination Simulator::advance_to(double t_target, const std::function<bool()>& interrupted) {
+  const Termination t = advance(t_target, interrupted);
+  flush_segment();
+  return t;
+}
+
+Termination Simulator::advance(double t_target, const std::function<bool()>& interrupted) {
   if (term_ != Termination::Running && term_ != Termination::Interrupted) return term_;
   term_ = Termination::Running;
   if (std::isnan(t_target)) throw std::invalid_argument("advance_to: t is NaN");
@@ -269,7 +296,10 @@ Termination Simulator::advance_to(double t_target, const std::function<bool()>& 
     // the earliest event found so far (plus the simultaneity tolerance for thresholds).
     double best = 1.0;
     bool event = false;
-    auto tol = [&](double tau) { return 8.0 * kEps * std::max(tau, 1e-3); };
+    // Zeros this close (in step units, plus two ulps of t) are one instant: their times could
+    // not be told apart once rounded, so they fire together in pair order.
+    const double t_ulps = 2.0 * kEps * std::abs(t_hi_) / h;
+    auto tol = [&](double tau) { return 8.0 * kEps * std::max(tau, 1e-3) + t_ulps; };
     for (Eigen::Index k = 0; k < K; ++k) {
       const NeuronPair& pr = sys_.pairs[static_cast<std::size_t>(k)];
       const std::int8_t s = pattern_[static_cast<std::size_t>(flow_.watched_index(k))];

@@ -222,7 +222,10 @@ class SimulationResult:
         import neurospike_cpp as cpp
 
         self._require_record("sample()")
-        t = np.asarray(timepts, dtype=float)
+        try:
+            t = np.asarray(timepts, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"timepts must be real numbers, got {np.asarray(timepts).dtype}") from None
         if t.ndim == 0:
             t = t.reshape(1)
         if t.ndim != 1:

@@ -152,6 +152,7 @@ class Simulator:
                 raise ValueError("initial_potentials must be finite and >= 0")
         if isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral) or max_jumps < 0:
             raise ValueError(f"max_jumps must be a non-negative integer, got {max_jumps!r}")
+        max_jumps = min(int(max_jumps), 2**63 - 1)  # beyond 64 bits: no limit in practice
         try:
             state_bound = float(state_bound)
         except (TypeError, ValueError):

@@ -113,6 +113,8 @@ class Simulator {
   SegmentLog segments_;
   Metrics metrics_;
 
+  Termination advance(double t, const std::function<bool()>& interrupted);
+  void flush_segment();
   bool fire_ready();  // fire every neuron at/above threshold now; false if max_jumps hit
   void advance_time(double dt);
   void update_next_break();
