@@ -87,7 +87,7 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   z_next_ = z_;
   pattern_.assign(flow_.watched().size(), 0);
   must_fire_.assign(static_cast<std::size_t>(2 * K), 0);
-  cand_.assign(static_cast<std::size_t>(2 * K), 2.0);
+  cand_.assign(static_cast<std::size_t>(2 * K), std::numeric_limits<double>::infinity());
   metrics_.window_start = window_start;
   flow_.set_piece(0.0);
   update_next_break();
@@ -305,7 +305,7 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
       const std::int8_t s = pattern_[static_cast<std::size_t>(flow_.watched_index(k))];
       for (int l = 0; l < 2; ++l) {
         const std::size_t fi = static_cast<std::size_t>(2 * k + l);
-        cand_[fi] = 2.0;
+        cand_[fi] = std::numeric_limits<double>::infinity();  // no zero on this step
         if (!((l == 0 && s > 0) || (l == 1 && s < 0))) continue;  // leaking only: cannot rise
         const Eigen::Index i = n + 2 * k + l;
         coeffs[0] = pr.delta[l] - flow_.coeff(0)[i];

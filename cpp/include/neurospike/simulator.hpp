@@ -108,7 +108,7 @@ class Simulator {
   double next_break_ = std::numeric_limits<double>::infinity();
   double h_hint_ = std::numeric_limits<double>::infinity();
   std::vector<char> must_fire_;
-  std::vector<double> cand_;  // per potential: zero found in this step (tau), or > 1
+  std::vector<double> cand_;  // per potential: zero found in this step (tau), or infinity
   SpikeLog spikes_;
   SegmentLog segments_;
   Metrics metrics_;

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Build the libFuzzer target tests/fuzz/fuzz_engine.cpp (clang, with ASan + UBSan) and run it
+# for a bounded time. A crash (sanitizer report or violated invariant) fails the script and
+# leaves the input in $BUILD_DIR/artifacts/ (reproduce: $BUILD_DIR/fuzz_engine <file>, or
+# NS_FUZZ_VERBOSE=1 to print the decoded case as neurospike Python).
+#
+#   tools/fuzz.sh                       # 60 s, build dir build/fuzz
+#   FUZZ_SECONDS=600 tools/fuzz.sh      # longer
+#   NS_FUZZ_STRICT=1 tools/fuzz.sh      # also fail on the two known, reported engine bugs
+#                                       # (no progress with tiny outputs next to leaking potentials;
+#                                       # spikes at equal double times out of pair order)
+#
+# Needs clang with libFuzzer (Debian: apt-get install -y clang libclang-rt-14-dev). Takes
+# ~15-45 s to build (2 cores), then FUZZ_SECONDS. The corpus is kept in $BUILD_DIR/corpus
+# between runs; the inputs in tests/fuzz/regressions are run first and must pass (see
+# tests/fuzz/README.md; tests/fuzz/known_bugs holds inputs of reported, unfixed bugs).
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="${BUILD_DIR:-$root/build/fuzz}"
+seconds="${FUZZ_SECONDS:-60}"
+cxx="${FUZZ_CXX:-}"
+if [[ -z "$cxx" ]]; then
+  for c in clang++ clang++-19 clang++-18 clang++-17 clang++-16 clang++-15 clang++-14; do
+    if command -v "$c" >/dev/null 2>&1; then cxx="$c"; break; fi
+  done
+fi
+if [[ -z "$cxx" ]]; then
+  echo "fuzz.sh: no clang++ found (apt-get install -y clang libclang-rt-14-dev)" >&2
+  exit 2
+fi
+eigen_inc="$(pkg-config --cflags-only-I eigen3 2>/dev/null || echo -I/usr/include/eigen3)"
+mkdir -p "$build/corpus" "$build/artifacts"
+
+start=$(date +%s)
+bin="$build/fuzz_engine"
+srcs=("$root"/cpp/src/*.cpp "$root/tests/fuzz/fuzz_engine.cpp")
+if [[ ! -x "$bin" ]] || [[ -n "$(find "${srcs[@]}" "$root"/cpp/include -newer "$bin" -print -quit)" ]]; then
+  echo "== build $bin with $cxx"
+  # shellcheck disable=SC2086
+  "$cxx" -std=c++17 -O1 -g -fno-omit-frame-pointer \
+    -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+    -I"$root/cpp/include" $eigen_inc "${srcs[@]}" -o "$bin" -lpthread
+fi
+export ASAN_OPTIONS="${ASAN_OPTIONS:-halt_on_error=1:detect_leaks=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}"
+regressions=()
+for f in "$root"/tests/fuzz/regressions/*; do
+  [[ -f "$f" && "$(basename "$f")" != .* ]] && regressions+=("$f")
+done
+if (( ${#regressions[@]} )); then
+  echo "== ${#regressions[@]} regression input(s) from tests/fuzz/regressions"
+  "$bin" "${regressions[@]}" 2>&1 | tail -n 20
+fi
+echo "== fuzz for $seconds s ($(( $(date +%s) - start )) s spent building)"
+# -timeout: one input may run 10 s at most (a hang is a crash); -max_len: the decoder reads
+# fewer than 300 bytes.
+set +e
+"$bin" "$build/corpus" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=512 \
+  -artifact_prefix="$build/artifacts/" -print_final_stats=1 2>&1 | tail -n 40
+status=${PIPESTATUS[0]}
+set -e
+if (( status != 0 )); then
+  echo "== fuzz.sh: FAILED (exit $status); the input is in $build/artifacts/ (NS_FUZZ_VERBOSE=1 $bin <file> prints it)"
+fi
+echo "== fuzz.sh: exit $status after $(( $(date +%s) - start )) s"
+exit "$status"
