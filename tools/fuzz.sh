@@ -12,8 +12,8 @@
 #
 # Needs clang with libFuzzer (Debian: apt-get install -y clang libclang-rt-14-dev). Takes
 # ~15-45 s to build (2 cores), then FUZZ_SECONDS. The corpus is kept in $BUILD_DIR/corpus
-# between runs; the inputs in tests/fuzz/regressions are run first and must pass (see
-# tests/fuzz/README.md; tests/fuzz/known_bugs holds inputs of reported, unfixed bugs).
+# between runs; the inputs in tests/fuzz/regressions are run first and must pass
+# (tests/fuzz/README.md says how to keep the input of a reported, unfixed bug).
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

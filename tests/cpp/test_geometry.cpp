@@ -345,11 +345,12 @@ TEST(Geometry, SpikesAtEqualRecordedTimesAreInPairOrder) {
   }
 }
 
-// Engine bug (reported, regression of 5468279): the simultaneity tolerance 2 eps |t| / h (in
-// step units) exceeds 1 for a tiny step, so the "no zero" sentinel of every potential passes
-// and all neurons fire. x' = -v (v = 1 until the breakpoint t = 5), x0 = 5: y = -x reaches 0
-// at the breakpoint, which is also the end of the first advance. No spike is possible.
-TEST(Geometry, DISABLED_NoSpuriousSpikesAtABreakpointThatEndsAnAdvance) {
+// Regression (introduced in 5468279, fixed in 7eba8ae): the simultaneity tolerance
+// 2 eps |t| / h (in step units) exceeded 1 for a tiny step, so the "no zero" sentinel (2.0) of
+// every potential passed and all neurons fired. x' = -v (v = 1 until the breakpoint t = 5),
+// x0 = 5: y = -x reaches 0 at the breakpoint, which is also the end of the first advance. No
+// spike is possible.
+TEST(Geometry, NoSpuriousSpikesAtABreakpointThatEndsAnAdvance) {
   System s = make(M({{0}}), M({{-1}}), M({{-1}}), {pair(2.0, 2.0, 3.0, 2.0, 2.0)});
   s.E = s.B;
   s.disturbance.times = V({5.0, 15.0});

@@ -17,8 +17,8 @@ tests of bugs they found (fixed in 5468279): hangs on tiny outputs and huge rate
 at t_end after a final jump, the initial state beyond state_bound, max_jumps beyond 64 bits,
 complex sample times.
 
-Run time: ~25 s, most of it the memory check (1.1e7 spikes) and the hang probes (5 s, run
-concurrently).
+Run time: ~13 s, most of it the memory check (1.1e7 spikes, ~5 s), the Ctrl-C children and
+the hang probes (run concurrently, 6 s budget).
 """
 
 import json

@@ -16,7 +16,7 @@ parameters, random initial states and potentials (some at or above threshold).  
 * the first few spikes equal the mpmath reference (few examples, short runs).
 
 Tolerances are "rounding" tolerances: a few hundred eps times the magnitudes involved (see
-``_tol``), far below any modelling error.  The file runs in ~6 s (derandomized, so CI sees
+``_tol``), far below any modelling error.  The file runs in ~10 s (derandomized, so CI sees
 the same examples every time).
 """
 
