@@ -311,14 +311,18 @@ def test_sample_complex_times(paper_result):
 
 
 def test_sample_at_t_end_after_a_final_jump_is_post_jump():
-    # x' = -x, x0 = 1, mu = 2: xi1 = e^{-t} - e^{-2t} touches delta = 1/4 at ln 2 = t_final;
-    # the spike is at t_end (state 0.5 -> 0.4, potential 0.25 -> 0)
-    res = ns.simulate(ns.Plant([[-1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.1, mu=2.0, delta=(0.25, 1.0)),
-                      math.log(2), [1.0])
-    assert len(res.spikes) == 1 and res.spikes.time[0] == res.t_end
+    # A horizon ending exactly at a spike of the paper example: the last jump is at t_end
+    # (to rounding), and sampling there must give the post-jump state.
+    plant, pair = ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
+    T = float(ns.simulate(plant, pair, 1.0, [20.0]).spikes.time[5])
+    res = ns.simulate(plant, pair, T, [20.0])
+    assert len(res.spikes) == 6 and abs(res.spikes.time[-1] - res.t_end) <= 4e-16
     s = res.sample([res.t_end])
-    np.testing.assert_array_equal(s.states[:, 0], res.final_state)
-    np.testing.assert_array_equal(s.potentials[:, :, 0], res.final_potentials)
+    # Equal to rounding: a remnant flow of an ulp may follow the jump before t_end is reached.
+    np.testing.assert_allclose(s.states[:, 0], res.final_state, rtol=1e-15)
+    np.testing.assert_allclose(s.potentials[:, :, 0], res.final_potentials, atol=1e-15)
+    assert s.potentials[0, 0, 0] <= 1e-15  # post-jump: the potential that fired is reset
+    assert abs(s.states[0, 0] - res.spikes.state_after[-1, 0]) <= 1e-14
 
 
 # --------------------------------------------------------------------------
