@@ -62,6 +62,8 @@ import tomllib
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from .cli import _nonneg_int  # shared argparse type; cli imports this module only lazily
+
 import numpy as np
 
 __all__ = ["add_sweep_parser", "run_sweep", "load_sweep", "SweepSpec", "main"]
@@ -268,16 +270,6 @@ def _spec_from_dict(doc, p: Path, load_scenario, scenario_from_dict, SweepBase) 
 
 
 # ----------------------------------------------------------------------------------------------- command
-def _nonneg_int(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {s!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {s!r}")
-    return v
-
-
 def _pos_int(s: str) -> int:
     v = _nonneg_int(s)
     if v < 1:
