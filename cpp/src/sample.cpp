@@ -44,10 +44,16 @@ Samples sample_arc(const System& system, const SegmentView& segments, double t_e
   std::stable_sort(order.begin(), order.end(),
                    [&](Eigen::Index a, Eigen::Index b) { return times[a] < times[b]; });
 
-  Eigen::VectorXd z(dim);
+  // Each sample is one partial step from a checkpoint: the segment start or a point a whole
+  // number of full steps after it. Checkpoints depend only on the segment, so a sample's value
+  // does not depend on which other times are sampled, and rounding does not build up over
+  // dense grids (propagating from the previous sample would add one rounding per sample).
+  Eigen::VectorXd z(dim), anchor(dim);
   std::vector<double> y(static_cast<std::size_t>(p));
-  std::size_t current = S;  // segment z currently belongs to
-  double tz = 0.0;          // time of z
+  std::size_t current = S;  // segment the checkpoint belongs to
+  double t_seg = 0.0;       // start of that segment
+  double t_anchor = 0.0;    // time of the checkpoint
+  double k_anchor = 0.0;    // full steps from the segment start to the checkpoint
   for (Eigen::Index q : order) {
     const double t = times[q];
     // Last segment starting at or before t: at a jump instant, the post-jump one.
@@ -55,14 +61,23 @@ Samples sample_arc(const System& system, const SegmentView& segments, double t_e
         std::upper_bound(segments.time, segments.time + S, t) - segments.time - 1);
     if (s != current) {
       current = s;
-      tz = segments.time[s];
+      t_seg = t_anchor = segments.time[s];
+      k_anchor = 0.0;
       std::copy(segments.z + s * static_cast<std::size_t>(dim),
-                segments.z + (s + 1) * static_cast<std::size_t>(dim), z.data());
-      flow.set_piece(tz);
-      if (system.has_signals()) z[dim - 1] = 0.0;  // c counts from the piece origin just set
+                segments.z + (s + 1) * static_cast<std::size_t>(dim), anchor.data());
+      flow.set_piece(t_seg);
+      if (system.has_signals()) anchor[dim - 1] = 0.0;  // c counts from the piece origin just set
     }
-    flow.propagate(z.data(), segments.sign + s * nw, t - tz);
-    tz = t;
+    const double H = flow.max_step();
+    while (std::isfinite(H)) {
+      const double t_next = t_seg + (k_anchor + 1.0) * H;
+      if (!(t_next <= t)) break;
+      flow.propagate(anchor.data(), segments.sign + s * nw, t_next - t_anchor);
+      t_anchor = t_next;
+      k_anchor += 1.0;
+    }
+    z = anchor;
+    flow.propagate(z.data(), segments.sign + s * nw, t - t_anchor);
     out.states.row(q) = z.head(n).transpose();
     out.potentials.row(q) = z.segment(n, 2 * K).transpose();
     flow.outputs(z.data(), y.data());

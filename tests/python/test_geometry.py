@@ -502,11 +502,6 @@ def test_complex_eigenvalues_fast_lightly_damped_oscillation():
     assert_matches_reference(res, r, what="fast oscillation")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "engine issue (minor): sample_arc propagates each sample from the previous one, so on a "
-    "dense grid the rounding of every tiny step accumulates (44 ulp after 1e5 samples here, "
-    "45 ulp on the tangent potential of test_potential_touching_threshold_exactly_fires); "
-    "a sample should not depend on the other sample times"))
 def test_samples_do_not_depend_on_the_grid():
     # no spikes: x = e^{-1e-3 t} on [0, 10]
     res = run([[-1e-3]], [[1.0]], [[1.0]], [P(0.1, 0.0, 1e9)], [1.0], 10.0)
@@ -516,6 +511,9 @@ def test_samples_do_not_depend_on_the_grid():
     single = np.array([res.sample([tq]).states[0, 0] for tq in t[::5000]])
     assert np.max(np.abs(single - exact[::5000]) / exact[::5000]) <= 4 * EPS  # one at a time: exact
     assert np.max(np.abs(dense - exact) / exact) <= 8 * EPS
+    # Each sample comes from a checkpoint fixed by the segment alone, so it is bit-identical
+    # whether sampled alone or on a dense grid.
+    np.testing.assert_array_equal(dense[::5000], single)
 
 
 def test_no_spurious_spikes_at_a_breakpoint_that_ends_a_chunk():
