@@ -309,10 +309,19 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
         if (!((l == 0 && s > 0) || (l == 1 && s < 0))) continue;  // leaking only: cannot rise
         const Eigen::Index i = n + 2 * k + l;
         coeffs[0] = pr.delta[l] - flow_.coeff(0)[i];
-        for (int m = 1; m <= p; ++m) coeffs[m] = -flow_.coeff(m)[i];
+        double mag = pr.delta[l] + std::abs(flow_.coeff(0)[i]);
+        for (int m = 1; m <= p; ++m) {
+          coeffs[m] = -flow_.coeff(m)[i];
+          mag += std::abs(coeffs[m]);
+        }
+        // The rule is that a potential reaching its threshold within rounding fires. The
+        // computed potential carries rounding of the magnitudes summed to form it; at a
+        // tangential touch those cancel, so the search's own allowance (relative to the
+        // shifted coefficients, which vanish there) would leave the outcome to the last ulp.
+        const double radius = flow_.tail() + 16.0 * kEps * mag;
         double root;
         const double T = std::min(1.0, best + tol(best));
-        if (first_nonpositive(coeffs, p, flow_.tail(), T, root)) {
+        if (first_nonpositive(coeffs, p, radius, T, root)) {
           cand_[fi] = root;
           if (root < best) best = root;
           event = true;

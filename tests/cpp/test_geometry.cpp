@@ -145,10 +145,9 @@ TEST(Geometry, PotentialCrossingJustBelowItsMaximumFiresAtTheFirstCrossing) {
   EXPECT_NEAR(sim.spikes().time[0], static_cast<double>(t1), 5e-11);
 }
 
-// Engine bug (reported): the rule says a potential that touches its threshold within rounding
-// fires, but at an exact touch the outcome depends on the sign of the last-ulp rounding.
-// Enable once first_nonpositive's rounding allowance covers the cancelled magnitudes.
-TEST(Geometry, DISABLED_PotentialTouchingThresholdExactlyFires) {
+// The rule: a potential that touches its threshold within rounding fires, whatever the sign of
+// the last-ulp rounding at the touch (xi1 = x0 (e^-t - e^-2t) peaks at exactly x0 / 4 at ln 2).
+TEST(Geometry, PotentialTouchingThresholdExactlyFires) {
   for (double x0 : {1.0, 0.1, 3.0, 7.0, 1e3}) {
     System s = tangent(0.25 * x0);
     Simulator sim(s, V({x0}), Eigen::MatrixXd::Zero(1, 2), opts(3.0, 1));

@@ -201,25 +201,30 @@ def test_potential_crossing_just_below_its_maximum():
     assert_matches_reference(res, r, tol=5e-11, what="crossing near the maximum")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "engine bug: a potential touching its threshold exactly does not always fire (the rule "
-    "says it does); first_nonpositive's rounding allowance 8 eps |shifted coefficients| "
-    "vanishes at a double root, so the outcome depends on the sign of the last-ulp rounding"))
 def test_potential_touching_threshold_exactly_fires():
     # The rule: a potential that reaches its threshold within rounding fires.  xi1 = x0
     # (e^{-t} - e^{-2t}) has its maximum exactly x0 / 4 at ln 2 (exactly representable for
     # these x0).  Conditioning of the spike time at a double root: the potential is known to
     # e ~ 8 eps * x0 / 2, so the touch is located to sqrt(2 e / |xi''|) = sqrt(16 eps) ~ 6e-8
     # for every x0 here; we require 2e-7.  The reference fires at ln 2 for all of them.
-    missing = []
-    for x0 in (1.0, 0.1, 3.0, 7.0, 1e3):
+    # Consistency is the point: the outcome must not depend on last-ulp rounding, so many x0
+    # (each rounding differently) are tried, and a threshold 1e-13 above the maximum (well
+    # outside rounding) must never fire.
+    x0s = np.concatenate([[1.0, 0.1, 3.0, 7.0, 1e3], 10 ** np.random.default_rng(1).uniform(-3, 3, 60)])
+    missing, spurious = [], []
+    for x0 in x0s:
         res = run([[-1.0]], [[1.0]], [[1.0]], [P(0.1, 2.0, (0.25 * x0, 1.0))], [x0], 3.0,
                   max_jumps=1)
         if len(res.spikes) != 1 or abs(res.spikes.time[0] - math.log(2)) > 2e-7:
             missing.append(x0)
+        above = run([[-1.0]], [[1.0]], [[1.0]], [P(0.1, 2.0, (0.25 * x0 * (1 + 1e-13), 1.0))], [x0],
+                    3.0, max_jumps=1)
+        if len(above.spikes):
+            spurious.append(x0)
     r = ref([[-1.0]], [[1.0]], [[1.0]], [P(0.1, 2.0, (0.25, 1.0))], [1.0], 3.0, max_spikes=1)
     assert len(r["spikes"]) == 1 and abs(float(r["spikes"][0]["time"]) - math.log(2)) < 1e-15
     assert not missing, f"no spike at the exact touch for x0 in {missing}"
+    assert not spurious, f"a spike 1e-13 below the threshold for x0 in {spurious}"
 
 
 # --------------------------------------------------------------------------
