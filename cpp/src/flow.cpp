@@ -40,6 +40,14 @@ Flow::Flow(const System& system)
     }
   }
   const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
+  nw_ = nw;
+  switch (n_) {
+    case 1: extend_ = &Flow::extend_x_n<1>; break;
+    case 2: extend_ = &Flow::extend_x_n<2>; break;
+    case 3: extend_ = &Flow::extend_x_n<3>; break;
+    case 4: extend_ = &Flow::extend_x_n<4>; break;
+    default: extend_ = &Flow::extend_x_n<0>; break;
+  }
   Cw_.resize(nw, n_);
   row_norm_C_.resize(static_cast<std::size_t>(nw));
   for (Eigen::Index w = 0; w < nw; ++w) {
@@ -105,41 +113,49 @@ double Flow::output_noise(int w, int m) const {
   return kSignificance * mag;
 }
 
-void Flow::extend_x(int m) {
+template <int N>
+double Flow::extend_x_n(int m) {
   // K_m[x] = (h/m) (A K_{m-1}[x] + affine terms), the affine terms only at orders 1 and 2.
+  // N > 0 is the state dimension known at compile time: the small plants that dominate use
+  // fully unrolled loops; N = 0 is the general case.
+  const Eigen::Index n = (N > 0) ? N : n_;
   const double hm = h_ / m;
   const double* prev = coeff(m - 1);
   double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_;
   const double* At = At_.data();  // row-major copy of A: row i is contiguous
   double extra_mag = 0.0;
+  double size = 0.0;
   if (signals_ && m <= 2) {
     const double c_prev = prev[dim_ - 1];
-    for (Eigen::Index i = 0; i < n_; ++i) {
+    for (Eigen::Index i = 0; i < n; ++i) {
       double s = 0.0;
-      for (Eigen::Index j = 0; j < n_; ++j) s += At[i * n_ + j] * prev[j];
+      for (Eigen::Index j = 0; j < n; ++j) s += At[i * n + j] * prev[j];
       s += (m == 1) ? ev0_[i] + ev1_[i] * c_prev : ev1_[i] * c_prev;
       cur[i] = hm * s;
+      size = std::max(size, std::abs(cur[i]));
     }
     extra_mag = (m == 1) ? ev0_norm_ + ev1_norm_ * std::abs(c_prev) : ev1_norm_ * std::abs(c_prev);
   } else {
-    for (Eigen::Index i = 0; i < n_; ++i) {
+    for (Eigen::Index i = 0; i < n; ++i) {
       double s = 0.0;
-      for (Eigen::Index j = 0; j < n_; ++j) s += At[i * n_ + j] * prev[j];
+      for (Eigen::Index j = 0; j < n; ++j) s += At[i * n + j] * prev[j];
       cur[i] = hm * s;
+      size = std::max(size, std::abs(cur[i]));
     }
   }
   if (signals_) cur[dim_ - 1] = (m == 1) ? h_ : 0.0;
   xmag_[static_cast<std::size_t>(m)] = hm * (normA_ * xmag_[static_cast<std::size_t>(m - 1)] + extra_mag);
   // Watched outputs at this order.
-  const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
+  const Eigen::Index nw = nw_;
   const double* Cw = Cw_rows_.data();
   double* Ym = Y_.data() + m;  // Y_ is (kMaxOrder + 1) x nw, column-major
   for (Eigen::Index w = 0; w < nw; ++w) {
     double y = 0.0;
-    for (Eigen::Index j = 0; j < n_; ++j) y += Cw[w * n_ + j] * cur[j];
+    for (Eigen::Index j = 0; j < n; ++j) y += Cw[w * n + j] * cur[j];
     if (signals_ && m == 1) y += w1_[watched_[static_cast<std::size_t>(w)]] * h_;
     Ym[w * (kMaxOrder + 1)] = y;
   }
+  return size;
 }
 
 void Flow::expand_outputs(const double* z, double h) {
@@ -161,8 +177,7 @@ void Flow::expand_outputs(const double* z, double h) {
   const int min_order = signals_ ? 3 : 1;
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
-    extend_x(m);
-    const double size = inf_norm(coeff(m), n_);
+    const double size = (this->*extend_)(m);
     peak = std::max(peak, size);
     if (m >= min_order && size <= kNegligible * peak) break;
   }
@@ -204,7 +219,7 @@ void Flow::expand_potentials(const std::int8_t* sign) {
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
     if (m > order_x_) {
-      extend_x(m);
+      (this->*extend_)(m);
       order_x_ = m;
     }
     const double hm = h_ / m;

@@ -96,7 +96,11 @@ class Flow {
   int order_x_ = 0, order_ = 0;
   double h_ = 0.0, tail_ = 0.0, theta_ = 0.0, x_tail_ = 0.0;
 
-  void extend_x(int m);
+  // Extend the x block and the watched outputs to order m; returns ||K_m[x]||_inf.
+  template <int N>
+  double extend_x_n(int m);
+  double (Flow::*extend_)(int) = nullptr;
+  Eigen::Index nw_ = 0;
 };
 
 }  // namespace neurospike
