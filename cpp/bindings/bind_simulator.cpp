@@ -9,6 +9,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstdint>
 #include <cstring>
 #include <string>
 
@@ -24,6 +25,14 @@ py::array_t<T> to_array(const std::vector<T>& v) {
   return a;
 }
 
+// Widened copy, so that Python receives the int64 indices it uses without a second pass.
+py::array_t<std::int64_t> to_int64(const std::vector<int>& v) {
+  py::array_t<std::int64_t> a(static_cast<py::ssize_t>(v.size()));
+  std::int64_t* out = a.mutable_data();
+  for (std::size_t i = 0; i < v.size(); ++i) out[i] = v[i];
+  return a;
+}
+
 template <typename T>
 py::array_t<T> to_matrix(const std::vector<T>& v, py::ssize_t cols) {
   const py::ssize_t rows = cols > 0 ? static_cast<py::ssize_t>(v.size()) / cols : 0;
@@ -36,8 +45,8 @@ py::dict take_spikes(Simulator& sim) {
   SpikeLog& log = sim.spikes();
   py::dict d;
   d["time"] = to_array(log.time);
-  d["pair"] = to_array(log.pair);
-  d["neuron"] = to_array(log.neuron);
+  d["pair"] = to_int64(log.pair);
+  d["neuron"] = to_int64(log.neuron);
   d["jump"] = to_array(log.jump);
   d["z_before"] = to_matrix(log.z_before, static_cast<py::ssize_t>(sim.flow().dim()));
   log.clear();

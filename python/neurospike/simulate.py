@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import weakref
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -33,6 +34,11 @@ def _pairs(pairs) -> tuple[NeuronPair, ...]:
 
 
 def _vector(value, n: int, name: str) -> np.ndarray:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+        # The common case, checked without the general conversion's copies.
+        if not np.isfinite(value).all():
+            raise ValueError(f"{name}[{int(np.argmax(~np.isfinite(value)))}] is not finite")
+        return value.copy()
     try:
         v = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -48,6 +54,8 @@ def _vector(value, n: int, name: str) -> np.ndarray:
 
 
 def _positive_time(value, name: str) -> float:
+    if type(value) is float and math.isfinite(value) and value > 0:
+        return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a real number, got {value!r}")
     v = float(value)
@@ -108,6 +116,29 @@ def build_system(plant: Plant, pairs: Sequence[NeuronPair], *, disturbance=None,
     return system, E, noise
 
 
+# Engine systems of signal-free runs, per plant and pairs: a System is immutable once built,
+# and building and validating it is a large share of a short run's cost. Weak keys, so that a
+# cached System lives no longer than its plant.
+_SYSTEMS: "weakref.WeakKeyDictionary[Plant, dict]" = weakref.WeakKeyDictionary()
+
+
+def _cached_system(plant: Plant, pairs: tuple):
+    per_plant = _SYSTEMS.get(plant)
+    if per_plant is None:
+        per_plant = _SYSTEMS[plant] = {}
+    entry = per_plant.get(pairs)
+    if entry is None:
+        if len(per_plant) >= 64:  # a sweep over pairs on one plant: keep the cache small
+            per_plant.clear()
+        system, _, _ = build_system(plant, pairs)
+        alpha = np.array([p.alpha for p in pairs], dtype=float).reshape(len(pairs), 2)
+        inputs = np.array([p.input for p in pairs], dtype=np.int64)
+        alpha.setflags(write=False)
+        inputs.setflags(write=False)
+        entry = per_plant[pairs] = (system, alpha, inputs)
+    return entry
+
+
 class Simulator:
     """A hybrid arc advanced incrementally, keeping its state between calls.
 
@@ -150,7 +181,8 @@ class Simulator:
                 raise ValueError(f"initial_potentials must have shape ({K}, 2), got {xi0.shape}")
             if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
                 raise ValueError("initial_potentials must be finite and >= 0")
-        if isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral) or max_jumps < 0:
+        if type(max_jumps) is not int and (isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral)) \
+                or max_jumps < 0:
             raise ValueError(f"max_jumps must be a non-negative integer, got {max_jumps!r}")
         max_jumps = min(int(max_jumps), 2**63 - 1)  # beyond 64 bits: no limit in practice
         try:
@@ -162,8 +194,14 @@ class Simulator:
         ws = t_final / 2 if window_start is None else float(window_start)
         if not math.isfinite(ws):
             raise ValueError(f"window_start must be finite, got {ws}")
-        system, E, noise = build_system(plant, pairs, disturbance=disturbance,
-                                        disturbance_matrix=disturbance_matrix, noise=noise)
+        if disturbance is None and disturbance_matrix is None and noise is None:
+            system, self._alpha, self._inputs = _cached_system(plant, pairs)
+            E = None
+        else:
+            system, E, noise = build_system(plant, pairs, disturbance=disturbance,
+                                            disturbance_matrix=disturbance_matrix, noise=noise)
+            self._alpha = np.array([p.alpha for p in pairs], dtype=float).reshape(len(pairs), 2)
+            self._inputs = np.array([p.input for p in pairs], dtype=np.int64)
         self.plant, self.pairs, self.t_final = plant, pairs, t_final
         self.initial_state, self.initial_potentials = x0, xi0
         self.disturbance, self.noise, self.disturbance_matrix = disturbance, noise, E
@@ -215,7 +253,9 @@ class Simulator:
         sp = _concat(self._spikes, dim)
         seg = _concat_segments(self._segments, dim, len(sim.watched)) if self.record_events and self._segments else None
         return SimulationResult(
-            plant=self.plant, pairs=self.pairs, spikes=_spike_train(sp, self.plant, self.pairs, n),
+            plant=self.plant, pairs=self.pairs,
+            spikes=SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=self.plant.B,
+                              alpha=self._alpha, inputs=self._inputs, nstates=n),
             termination=sim.termination, t_final=self.t_final, t_end=float(sim.time),
             initial_state=self.initial_state, final_state=np.array(sim.state),
             initial_potentials=self.initial_potentials, final_potentials=np.array(sim.potentials),
@@ -303,7 +343,8 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
                     window_start=window_start)
     if chunks is None:
         chunks = 200 if (progress or recording is not None) else 1
-    if isinstance(chunks, bool) or not isinstance(chunks, numbers.Integral) or chunks < 1:
+    if type(chunks) is not int and (isinstance(chunks, bool) or not isinstance(chunks, numbers.Integral)) \
+            or chunks < 1:
         raise ValueError(f"chunks must be a positive integer, got {chunks!r}")
     if recording is not None and not record_events:
         raise ValueError("recording= needs the flow segments: use record_events=True")
@@ -343,7 +384,7 @@ def _concat(parts, dim):
     if len(parts) == 1:
         return parts[0]
     if not parts:
-        return {"time": np.zeros(0), "pair": np.zeros(0, np.int32), "neuron": np.zeros(0, np.int32),
+        return {"time": np.zeros(0), "pair": np.zeros(0, np.int64), "neuron": np.zeros(0, np.int64),
                 "jump": np.zeros(0, np.int64), "z_before": np.zeros((0, dim))}
     out = {k: np.concatenate([p[k] for p in parts]) for k in ("time", "pair", "neuron", "jump")}
     out["z_before"] = np.concatenate([p["z_before"].reshape(-1, dim) for p in parts], axis=0)

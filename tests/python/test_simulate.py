@@ -172,3 +172,24 @@ def test_plant_validation():
         ns.Plant(np.eye(2), [[1.0]], [[1.0, 0.0]])
     with pytest.raises(ValueError, match="not finite"):
         ns.Plant([[np.inf]], [[1.0]], [[1.0]])
+
+
+def test_engine_system_cache_is_per_plant_and_pairs_and_weak():
+    import gc
+    import importlib
+
+    simulate_module = importlib.import_module("neurospike.simulate")
+    plant = ns.Plant([[1.0]], [[1.0]], [[1.0]])
+    a, b = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.2)
+    first = ns.simulate(plant, a, 5.0, [20.0])
+    other = ns.simulate(plant, b, 5.0, [20.0])  # same plant, other pairs: not the cached System
+    again = ns.simulate(plant, a, 5.0, [20.0])
+    np.testing.assert_array_equal(first.spikes.time, again.spikes.time)
+    fresh = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), b, 5.0, [20.0])
+    assert len(other.spikes) != len(first.spikes)
+    np.testing.assert_array_equal(other.spikes.time, fresh.spikes.time)
+    assert len(simulate_module._SYSTEMS[plant]) == 2
+    before = len(simulate_module._SYSTEMS)
+    del plant, first, other, again, fresh
+    gc.collect()
+    assert len(simulate_module._SYSTEMS) == before - 2  # both plants gone, their Systems too
