@@ -16,6 +16,17 @@ constexpr double kNegligible = 0x1p-57;
 // summed to form them are rounding noise: the output is treated as vanishing to that order.
 constexpr double kSignificance = 64.0 * kEps;
 
+// 1/m for the recurrences' h/m: a multiplication is several times cheaper than a division in
+// the innermost loops, at the cost of one extra rounding (covered by the significance margin).
+struct Reciprocals {
+  double v[kMaxOrder + 1];
+  constexpr Reciprocals() : v() {
+    v[0] = 0.0;
+    for (int m = 1; m <= kMaxOrder; ++m) v[m] = 1.0 / m;
+  }
+};
+constexpr Reciprocals kInv{};
+
 double inf_norm(const double* v, Eigen::Index n) {
   double s = 0.0;
   for (Eigen::Index i = 0; i < n; ++i) s = std::max(s, std::abs(v[i]));
@@ -67,6 +78,12 @@ Flow::Flow(const System& system)
   w1_ = Eigen::VectorXd::Zero(system.C.rows());
   v0_ = Eigen::VectorXd::Zero(system.disturbance.channels());
   v1_ = Eigen::VectorXd::Zero(system.disturbance.channels());
+  for (Eigen::Index k = 0; k < K_pairs_; ++k)
+    for (int l = 0; l < 2; ++l) {
+      mu_.push_back(system.pairs[static_cast<std::size_t>(k)].mu[l]);
+      src_.push_back(pair_watch_[static_cast<std::size_t>(k)]);
+    }
+  drive_.assign(static_cast<std::size_t>(2 * K_pairs_), 0.0);
   K_.setZero(dim_, kMaxOrder + 1);
   Y_.setZero(kMaxOrder + 1, nw);
   xmag_.assign(kMaxOrder + 1, 0.0);
@@ -119,7 +136,7 @@ double Flow::extend_x_n(int m) {
   // N > 0 is the state dimension known at compile time: the small plants that dominate use
   // fully unrolled loops; N = 0 is the general case.
   const Eigen::Index n = (N > 0) ? N : n_;
-  const double hm = h_ / m;
+  const double hm = h_ * kInv.v[m];
   const double* prev = coeff(m - 1);
   double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_;
   const double* At = At_.data();  // row-major copy of A: row i is contiguous
@@ -204,36 +221,28 @@ void Flow::expand_potentials(const std::int8_t* sign) {
   double peak = 0.0;
   for (Eigen::Index i = 0; i < nxi; ++i) peak = std::max(peak, std::abs(k0[n_ + i]));
   // Drive of each potential: +y for neuron 1 while y > 0, -y for neuron 2 while y < 0.
-  double drive[2 * 64];
-  std::vector<double> drive_big;
-  double* dr = drive;
-  if (nxi > 128) {
-    drive_big.assign(static_cast<std::size_t>(nxi), 0.0);
-    dr = drive_big.data();
+  double* dr = drive_.data();
+  for (Eigen::Index i = 0; i < nxi; ++i) {
+    const std::int8_t s = sign[src_[static_cast<std::size_t>(i)]];
+    dr[i] = (i % 2 == 0) ? (s > 0 ? 1.0 : 0.0) : (s < 0 ? -1.0 : 0.0);
   }
-  for (Eigen::Index k = 0; k < K_pairs_; ++k) {
-    const std::int8_t s = sign[pair_watch_[static_cast<std::size_t>(k)]];
-    dr[2 * k] = (s > 0) ? 1.0 : 0.0;
-    dr[2 * k + 1] = (s < 0) ? -1.0 : 0.0;
-  }
+  const double* mu = mu_.data();
+  const int* src = src_.data();
+  const double* Y = Y_.data();
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
     if (m > order_x_) {
       (this->*extend_)(m);
       order_x_ = m;
     }
-    const double hm = h_ / m;
-    const double* prev = coeff(m - 1);
-    double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_;
+    const double hm = h_ * kInv.v[m];
+    const double* prev = coeff(m - 1) + n_;
+    double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_ + n_;
     double size = 0.0;
-    for (Eigen::Index k = 0; k < K_pairs_; ++k) {
-      const NeuronPair& p = sys_->pairs[static_cast<std::size_t>(k)];
-      const double y = Y_(m - 1, pair_watch_[static_cast<std::size_t>(k)]);
-      for (int l = 0; l < 2; ++l) {
-        const Eigen::Index i = n_ + 2 * k + l;
-        cur[i] = hm * (-p.mu[l] * prev[i] + dr[2 * k + l] * y);
-        size = std::max(size, std::abs(cur[i]));
-      }
+    for (Eigen::Index i = 0; i < nxi; ++i) {
+      const double y = Y[src[i] * (kMaxOrder + 1) + (m - 1)];
+      cur[i] = hm * (-mu[i] * prev[i] + dr[i] * y);
+      size = std::max(size, std::abs(cur[i]));
     }
     peak = std::max(peak, size);
     if (m >= order_x_ && size <= kNegligible * peak) break;

@@ -10,20 +10,24 @@ namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-void horner2(const double* c, int deg, double s, double& v, double& dv) {
+// p, p' and p'' at s in one pass (three independent chains, so no longer than one Horner).
+void horner3(const double* c, int deg, double s, double& v, double& dv, double& d2v) {
   v = c[deg];
   dv = 0.0;
+  d2v = 0.0;
   for (int m = deg - 1; m >= 0; --m) {
+    d2v = d2v * s + dv;
     dv = dv * s + v;
     v = v * s + c[m];
   }
+  d2v *= 2.0;
 }
 
 // Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
 double polish(const double* c, int deg, double w) {
   double lo = 0.0, hi = w;
   // Start from the zero of the quadratic Taylor model, which for the smooth flows seen in
-  // practice is already close, so that Newton needs one or two steps.
+  // practice is already close.
   double s = -1.0;
   if (deg >= 2 && c[2] != 0.0) {
     const double disc = c[1] * c[1] - 4.0 * c[2] * c[0];
@@ -40,9 +44,11 @@ double polish(const double* c, int deg, double w) {
     s = lo + (hi - lo) * (c[0] / (c[0] - phi));
     if (!(s > lo && s < hi)) s = 0.5 * (lo + hi);
   }
+  // Halley's iteration: cubic convergence, so from the quadratic model's start two steps
+  // usually reach full precision where Newton needs four, at the same cost per step.
   for (int it = 0; it < 100; ++it) {
-    double v, dv;
-    horner2(c, deg, s, v, dv);
+    double v, dv, d2v;
+    horner3(c, deg, s, v, dv, d2v);
     if (v > 0) {
       lo = s;
     } else if (v < 0) {
@@ -50,12 +56,17 @@ double polish(const double* c, int deg, double w) {
     } else {
       return s;
     }
-    const double step = (dv < 0) ? -v / dv : 0.0;
+    double step = 0.0;
+    bool ok = dv < 0;
+    if (ok) {
+      const double den = 2.0 * dv * dv - v * d2v;
+      step = (den > 0.0) ? -2.0 * v * dv / den : -v / dv;
+    }
     double next = s + step;
-    if (!(dv < 0) || !(next > lo && next < hi)) {
+    if (!ok || !(next > lo && next < hi)) {
       next = 0.5 * (lo + hi);
-    } else if (std::abs(step) <= 1e-8 * s) {
-      // Newton converges quadratically: after a step this small the error is below eps.
+    } else if (std::abs(step) <= 1e-6 * s) {
+      // Cubic convergence: after a step this small the error is below eps.
       return next;
     }
     if (std::abs(next - s) <= 2.0 * kEps * std::abs(s) || hi - lo <= 2.0 * kEps * hi) return next;

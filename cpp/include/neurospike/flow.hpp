@@ -101,6 +101,10 @@ class Flow {
   double extend_x_n(int m);
   double (Flow::*extend_)(int) = nullptr;
   Eigen::Index nw_ = 0;
+  // Per potential (pair-major): leak, watched output index, and drive under the current pattern.
+  std::vector<double> mu_;
+  std::vector<int> src_;
+  std::vector<double> drive_;
 };
 
 }  // namespace neurospike
