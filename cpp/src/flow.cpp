@@ -53,11 +53,31 @@ Flow::Flow(const System& system)
   const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
   nw_ = nw;
   switch (n_) {
-    case 1: extend_ = &Flow::extend_x_n<1>; break;
-    case 2: extend_ = &Flow::extend_x_n<2>; break;
-    case 3: extend_ = &Flow::extend_x_n<3>; break;
-    case 4: extend_ = &Flow::extend_x_n<4>; break;
-    default: extend_ = &Flow::extend_x_n<0>; break;
+    case 1: extend_ = &Flow::extend_x_n<1>; expand_xi_ = &Flow::expand_potentials_n<1>; break;
+    case 2: extend_ = &Flow::extend_x_n<2>; expand_xi_ = &Flow::expand_potentials_n<2>; break;
+    case 3: extend_ = &Flow::extend_x_n<3>; expand_xi_ = &Flow::expand_potentials_n<3>; break;
+    case 4: extend_ = &Flow::extend_x_n<4>; expand_xi_ = &Flow::expand_potentials_n<4>; break;
+    default: extend_ = &Flow::extend_x_n<0>; expand_xi_ = &Flow::expand_potentials_n<0>; break;
+  }
+  if (!signals_) {
+    const Eigen::Index P = 2 * K_pairs_;
+    if (P == 2) {
+      switch (n_) {
+        case 1: expand_fast_ = &Flow::expand_fast_n<1, 2>; break;
+        case 2: expand_fast_ = &Flow::expand_fast_n<2, 2>; break;
+        case 3: expand_fast_ = &Flow::expand_fast_n<3, 2>; break;
+        case 4: expand_fast_ = &Flow::expand_fast_n<4, 2>; break;
+        default: break;
+      }
+    } else if (P == 4) {
+      switch (n_) {
+        case 1: expand_fast_ = &Flow::expand_fast_n<1, 4>; break;
+        case 2: expand_fast_ = &Flow::expand_fast_n<2, 4>; break;
+        case 3: expand_fast_ = &Flow::expand_fast_n<3, 4>; break;
+        case 4: expand_fast_ = &Flow::expand_fast_n<4, 4>; break;
+        default: break;
+      }
+    }
   }
   Cw_.resize(nw, n_);
   row_norm_C_.resize(static_cast<std::size_t>(nw));
@@ -190,6 +210,25 @@ void Flow::expand_outputs(const double* z, double h) {
     if (signals_) y += w0_[o] + w1_[o] * z[dim_ - 1];
     Y_(0, w) = y;
   }
+  // Usually every watched output is clearly non-zero at the start, and its sign is that of
+  // y(0): then the x block is expanded later, in one loop with the potentials, so that the
+  // two recurrences' dependency chains overlap instead of running one after the other.
+  bool decided = true;
+  for (Eigen::Index w = 0; w < nw; ++w) {
+    const double c = Y_(0, w);
+    if (std::abs(c) > output_noise(static_cast<int>(w), 0)) {
+      sign_[static_cast<std::size_t>(w)] = c > 0 ? 1 : -1;
+      zero_order_[static_cast<std::size_t>(w)] = 0;
+    } else {
+      decided = false;
+    }
+  }
+  if (decided) {
+    x_pending_ = true;
+    order_x_ = 0;
+    return;
+  }
+  x_pending_ = false;
   double peak = inf_norm(z, n_);
   const int min_order = signals_ ? 3 : 1;
   int m = 1;
@@ -216,6 +255,84 @@ void Flow::expand_outputs(const double* z, double h) {
 }
 
 void Flow::expand_potentials(const std::int8_t* sign) {
+  if (x_pending_ && expand_fast_ != nullptr) {
+    (this->*expand_fast_)(sign);
+  } else {
+    (this->*expand_xi_)(sign);
+  }
+}
+
+template <int N, int P>
+void Flow::expand_fast_n(const std::int8_t* sign) {
+  // The same recurrences and operations as extend_x_n and expand_potentials_n (so the same
+  // coefficients, bit for bit) for signal-free systems of N states and P = 2K potentials, with
+  // the state carried in registers from order to order: the loop is bound by the latency of
+  // its dependency chains, and a round trip through memory per order lengthens them.
+  constexpr int kW = P / 2;  // at most one watched output per pair
+  const int nw = static_cast<int>(nw_);
+  double* K = K_.data();
+  double x[N], xi[P], y[kW] = {}, dr[P], mu[P];
+  int src[P];
+  double peak_x = 0.0, peak_xi = 0.0;
+  for (int i = 0; i < N; ++i) {
+    x[i] = K[i];
+    peak_x = std::max(peak_x, std::abs(x[i]));
+  }
+  for (int q = 0; q < P; ++q) {
+    xi[q] = K[N + q];
+    peak_xi = std::max(peak_xi, std::abs(xi[q]));
+    mu[q] = mu_[static_cast<std::size_t>(q)];
+    src[q] = src_[static_cast<std::size_t>(q)];
+    const std::int8_t sg = sign[src[q]];
+    dr[q] = (q % 2 == 0) ? (sg > 0 ? 1.0 : 0.0) : (sg < 0 ? -1.0 : 0.0);
+  }
+  for (int w = 0; w < nw; ++w) y[w] = Y_(0, w);
+  const double* A = At_.data();
+  const double* Cw = Cw_rows_.data();
+  double* Y = Y_.data();
+  bool x_done = false;
+  int m = 1;
+  for (; m <= kMaxOrder; ++m) {
+    const double hm = h_ * kInv.v[m];
+    double* cur = K + static_cast<Eigen::Index>(m) * dim_;
+    double size_xi = 0.0;
+    for (int q = 0; q < P; ++q) {  // uses y_{m-1}: before the outputs move to order m
+      xi[q] = hm * (-mu[q] * xi[q] + dr[q] * y[src[q]]);
+      cur[N + q] = xi[q];
+      size_xi = std::max(size_xi, std::abs(xi[q]));
+    }
+    double t[N];
+    for (int i = 0; i < N; ++i) {
+      double acc = 0.0;
+      for (int j = 0; j < N; ++j) acc += A[i * N + j] * x[j];
+      t[i] = acc;
+    }
+    double size_x = 0.0;
+    for (int i = 0; i < N; ++i) {
+      x[i] = hm * t[i];
+      cur[i] = x[i];
+      size_x = std::max(size_x, std::abs(x[i]));
+    }
+    for (int w = 0; w < nw; ++w) {
+      double acc = 0.0;
+      for (int j = 0; j < N; ++j) acc += Cw[w * N + j] * x[j];
+      y[w] = acc;
+      Y[w * (kMaxOrder + 1) + m] = acc;
+    }
+    if (!x_done) {
+      peak_x = std::max(peak_x, size_x);
+      if (size_x <= kNegligible * peak_x) x_done = true;  // min_order is 1 without signals
+    }
+    peak_xi = std::max(peak_xi, size_xi);
+    if (x_done && size_xi <= kNegligible * peak_xi) break;
+  }
+  order_x_ = std::min(m, kMaxOrder);
+  x_pending_ = false;
+  finish_expansion(m);
+}
+
+template <int N>
+void Flow::expand_potentials_n(const std::int8_t* sign) {
   const Eigen::Index nxi = 2 * K_pairs_;
   double* k0 = K_.data();
   double peak = 0.0;
@@ -229,11 +346,20 @@ void Flow::expand_potentials(const std::int8_t* sign) {
   const double* mu = mu_.data();
   const int* src = src_.data();
   const double* Y = Y_.data();
+  // With the x block pending (see expand_outputs), it converges where expand_outputs would
+  // have stopped it: the first order >= min_order negligible against its peak.
+  bool x_done = !x_pending_;
+  double peak_x = x_done ? 0.0 : xmag_[0];
+  const int min_order = signals_ ? 3 : 1;
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
     if (m > order_x_) {
-      (this->*extend_)(m);
+      const double size_x = extend_x_n<N>(m);
       order_x_ = m;
+      if (!x_done) {
+        peak_x = std::max(peak_x, size_x);
+        if (m >= min_order && size_x <= kNegligible * peak_x) x_done = true;
+      }
     }
     const double hm = h_ * kInv.v[m];
     const double* prev = coeff(m - 1) + n_;
@@ -245,8 +371,13 @@ void Flow::expand_potentials(const std::int8_t* sign) {
       size = std::max(size, std::abs(cur[i]));
     }
     peak = std::max(peak, size);
-    if (m >= order_x_ && size <= kNegligible * peak) break;
+    if (x_done && m >= order_x_ && size <= kNegligible * peak) break;
   }
+  x_pending_ = false;
+  finish_expansion(m);
+}
+
+void Flow::finish_expansion(int m) {
   order_ = std::min(m, kMaxOrder);
   // Rigorous tail: ||K_{p+1} + K_{p+2} + ...|| <= ||K_p|| theta / (p + 1 - theta).
   // A sum, not a max, so that a NaN or inf anywhere in K_p reaches tail_ (see finite()).

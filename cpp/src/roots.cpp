@@ -10,17 +10,36 @@ namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-// p, p' and p'' at s in one pass (three independent chains, so no longer than one Horner).
-void horner3(const double* c, int deg, double s, double& v, double& dv, double& d2v) {
-  v = c[deg];
-  dv = 0.0;
-  d2v = 0.0;
-  for (int m = deg - 1; m >= 0; --m) {
-    d2v = d2v * s + dv;
-    dv = dv * s + v;
-    v = v * s + c[m];
+// p, p' and p'' at s. Power sums, not Horner: Horner's multiply-add per coefficient is one
+// long dependency chain, while here the powers step by s^2 in two interleaved chains and
+// each sum has an accumulator per parity, so the work runs at the machine's throughput. The
+// error bound is the same, a few ulp of sum |c_m| s^m.
+void eval3(const double* c, int deg, double s, double& v, double& dv, double& d2v) {
+  double P[kMaxOrder + 1];
+  P[0] = 1.0;
+  P[1] = s;
+  const double s2 = s * s;
+  for (int m = 2; m <= deg; ++m) P[m] = P[m - 2] * s2;
+  double v0 = c[0], v1 = c[1] * s, d0 = c[1], d1 = 0.0, e0 = 0.0, e1 = 0.0;
+  int m = 2;
+  for (; m + 1 <= deg; m += 2) {
+    const double a = c[m], b = c[m + 1];
+    v0 += a * P[m];
+    v1 += b * P[m + 1];
+    d0 += (m * a) * P[m - 1];
+    d1 += ((m + 1) * b) * P[m];
+    e0 += (m * (m - 1) * a) * P[m - 2];
+    e1 += ((m + 1) * m * b) * P[m - 1];
   }
-  d2v *= 2.0;
+  if (m <= deg) {
+    const double a = c[m];
+    v0 += a * P[m];
+    d0 += (m * a) * P[m - 1];
+    e0 += (m * (m - 1) * a) * P[m - 2];
+  }
+  v = v0 + v1;
+  dv = d0 + d1;
+  d2v = e0 + e1;
 }
 
 // Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
@@ -48,7 +67,7 @@ double polish(const double* c, int deg, double w) {
   // usually reach full precision where Newton needs four, at the same cost per step.
   for (int it = 0; it < 100; ++it) {
     double v, dv, d2v;
-    horner3(c, deg, s, v, dv, d2v);
+    eval3(c, deg, s, v, dv, d2v);
     if (v > 0) {
       lo = s;
     } else if (v < 0) {

@@ -94,12 +94,21 @@ class Flow {
   std::vector<int> zero_order_;
   std::vector<double> yrad_;
   int order_x_ = 0, order_ = 0;
+  bool x_pending_ = false;  // x block not yet expanded beyond order 0 (see expand_outputs)
   double h_ = 0.0, tail_ = 0.0, theta_ = 0.0, x_tail_ = 0.0;
 
   // Extend the x block and the watched outputs to order m; returns ||K_m[x]||_inf.
   template <int N>
   double extend_x_n(int m);
   double (Flow::*extend_)(int) = nullptr;
+  template <int N>
+  void expand_potentials_n(const std::int8_t* sign);
+  void (Flow::*expand_xi_)(const std::int8_t*) = nullptr;
+  template <int N, int P>
+  void expand_fast_n(const std::int8_t* sign);
+  void (Flow::*expand_fast_)(const std::int8_t*) = nullptr;  // null: no fast kernel fits
+  // Order p = min(m, kMaxOrder) reached: the tail bound and the output enclosure radii.
+  void finish_expansion(int m);
   Eigen::Index nw_ = 0;
   // Per potential (pair-major): leak, watched output index, and drive under the current pattern.
   std::vector<double> mu_;
