@@ -10,6 +10,13 @@ __all__ = ["NeuronPair"]
 
 
 def _two(value, name: str, *, positive: bool) -> tuple[float, float]:
+    # Plain floats first: the abstract-base-class checks below cost more than the rest.
+    if type(value) is float and math.isfinite(value) and (value > 0 if positive else value >= 0):
+        return (value, value)
+    if type(value) is tuple and len(value) == 2 and type(value[0]) is float and type(value[1]) is float:
+        a, b = value
+        if math.isfinite(a) and math.isfinite(b) and (min(a, b) > 0 if positive else min(a, b) >= 0):
+            return value
     if isinstance(value, numbers.Real) and not isinstance(value, bool):
         items = (value, value)
     else:
@@ -75,6 +82,8 @@ class NeuronPair:
         object.__setattr__(self, "delta", _two(self.delta, "delta", positive=True))
         for name in ("output", "input"):
             v = getattr(self, name)
+            if type(v) is int and v >= 0:
+                continue
             if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 0:
                 raise ValueError(f"{name} must be a non-negative integer index, got {v!r}")
             object.__setattr__(self, name, int(v))

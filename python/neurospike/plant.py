@@ -11,6 +11,14 @@ __all__ = ["Plant", "as_plant"]
 
 
 def _matrix(value, name: str) -> np.ndarray:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 2 and value.size:
+        # The common case without the general path's conversions (still a private copy).
+        m = value.copy()
+        if not np.isfinite(m).all():
+            bad = tuple(int(i) for i in np.argwhere(~np.isfinite(m))[0])
+            raise ValueError(f"{name}{list(bad)} is not finite ({m[bad]})")
+        m.setflags(write=False)
+        return m
     try:
         m = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
