@@ -63,6 +63,43 @@ py::dict take_segments(Simulator& sim) {
   return d;
 }
 
+py::dict metrics_dict(const Simulator& s) {
+  const Metrics& mt = s.metrics();
+  py::dict d;
+  d["spikes"] = mt.spikes;
+  d["last_spike_time"] = mt.last_spike_time;
+  d["min_isi"] = mt.min_isi;
+  d["min_isi_window"] = mt.min_isi_window;
+  d["max_abs_x_window"] = mt.max_abs_x_window;
+  d["max_abs_y_window"] = mt.max_abs_y_window;
+  d["window_start"] = mt.window_start;
+  return d;
+}
+
+// Advance with the GIL released; Ctrl-C (polled every few thousand steps) stops the run with
+// INTERRUPTED and keeps its events instead of raising.
+Termination advance_released(Simulator& sim, double t) {
+  bool interrupted = false;
+  py::gil_scoped_release release;
+  return sim.advance_to(t, [&interrupted]() {
+    py::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() != 0) {
+      PyErr_Clear();
+      interrupted = true;
+    }
+    return interrupted;
+  });
+}
+
+Options make_options(double t_final, long long max_jumps, double state_bound, bool record) {
+  Options o;
+  o.t_final = t_final;
+  o.max_jumps = max_jumps;
+  o.state_bound = state_bound;
+  o.record = record;
+  return o;
+}
+
 }  // namespace
 
 void bind_simulator(py::module_& m) {
@@ -85,12 +122,8 @@ with signals) is the time since the current signal piece began.
                        const Eigen::MatrixXd& initial_potentials, double t_final,
                        long long max_jumps, double state_bound, bool record,
                        double window_start) {
-             Options o;
-             o.t_final = t_final;
-             o.max_jumps = max_jumps;
-             o.state_bound = state_bound;
-             o.record = record;
-             return std::make_unique<Simulator>(system, initial_state, initial_potentials, o,
+             return std::make_unique<Simulator>(system, initial_state, initial_potentials,
+                                                make_options(t_final, max_jumps, state_bound, record),
                                                 window_start);
            }),
            py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
@@ -102,22 +135,7 @@ with signals) is the time since the current signal piece began.
            "flow segments; window_start begins the window of the steady-state metrics.")
       .def(
           "advance_to",
-          [](Simulator& sim, double t) {
-            bool interrupted = false;
-            Termination r;
-            {
-              py::gil_scoped_release release;
-              r = sim.advance_to(t, [&interrupted]() {
-                py::gil_scoped_acquire acquire;
-                if (PyErr_CheckSignals() != 0) {
-                  PyErr_Clear();  // the run reports INTERRUPTED and keeps its events
-                  interrupted = true;
-                }
-                return interrupted;
-              });
-            }
-            return r;
-          },
+          [](Simulator& sim, double t) { return advance_released(sim, t); },
           py::arg("t"),
           "Advance to min(t, t_final) or until the run terminates; returns the termination "
           "(RUNNING if t was reached before t_final). Releases the GIL; Ctrl-C stops promptly.")
@@ -138,19 +156,35 @@ with signals) is the time since the current signal piece began.
       .def_property_readonly("watched", [](const Simulator& s) { return s.flow().watched(); })
       .def_property_readonly(
           "metrics",
-          [](const Simulator& s) {
-            const Metrics& mt = s.metrics();
-            py::dict d;
-            d["spikes"] = mt.spikes;
-            d["last_spike_time"] = mt.last_spike_time;
-            d["min_isi"] = mt.min_isi;
-            d["min_isi_window"] = mt.min_isi_window;
-            d["max_abs_x_window"] = mt.max_abs_x_window;
-            d["max_abs_y_window"] = mt.max_abs_y_window;
-            d["window_start"] = mt.window_start;
-            return d;
-          },
+          [](const Simulator& s) { return metrics_dict(s); },
           "Running summaries (kept even with record=False).");
+
+  m.def(
+      "run",
+      [](const System& system, const Eigen::VectorXd& initial_state,
+         const Eigen::MatrixXd& initial_potentials, double t_final, long long max_jumps,
+         double state_bound, bool record, double window_start) {
+        Simulator sim(system, initial_state, initial_potentials,
+                      make_options(t_final, max_jumps, state_bound, record), window_start);
+        const Termination term = advance_released(sim, t_final);
+        py::dict d;
+        d["termination"] = term;
+        d["time"] = sim.time();
+        d["state"] = sim.state();
+        d["potentials"] = sim.potentials();
+        d["metrics"] = metrics_dict(sim);
+        d["spikes"] = take_spikes(sim);
+        d["segments"] = record ? py::object(take_segments(sim)) : py::object(py::none());
+        return d;
+      },
+      py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"), py::kw_only(),
+      py::arg("t_final"), py::arg("max_jumps"),
+      py::arg("state_bound") = std::numeric_limits<double>::infinity(), py::arg("record") = true,
+      py::arg("window_start") = 0.0,
+      "A whole run in one call, for short runs where crossing into Python costs as much as the "
+      "run: Simulator(...).advance_to(t_final) and everything it kept, as a dict (termination, "
+      "time, state, potentials, metrics, spikes, segments (None without record)). Releases the "
+      "GIL; Ctrl-C stops with INTERRUPTED.");
 
   m.def(
       "sample_arc",

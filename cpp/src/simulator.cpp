@@ -259,7 +259,9 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
     }
     // Steps no longer than the flow's rigorous limit; after an event, about four times the
     // time to it, so that fast spiking uses short, low-order expansions instead of long steps
-    // cut short at the first event.
+    // cut short at the first event, but at least half the last step: with several pairs the
+    // next event (another pair's) is often as far away as before, and steps that stop short
+    // of it are wasted (4-state MIMO benchmark: 1020 -> 846 steps for 686 spikes).
     double h = std::min({flow_.max_step(), h_hint_, remaining});
     bool to_break = false;
     if (signals && next_break_ < std::numeric_limits<double>::infinity()) {
@@ -365,7 +367,7 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
     } else {
       advance_time(h * tau);
     }
-    h_hint_ = event ? std::max(4.0 * h * tau, 1e-3 * flow_.max_step()) : 2.0 * h;
+    h_hint_ = event ? std::max({4.0 * h * tau, 0.5 * h, 1e-3 * flow_.max_step()}) : 2.0 * h;
     if (event) {
       for (std::size_t fi = 0; fi < cand_.size(); ++fi)
         if (cand_[fi] <= best + tol(best)) must_fire_[fi] = 1;

@@ -163,52 +163,15 @@ class Simulator:
                  window_start: float | None = None):
         import neurospike_cpp as cpp
 
-        plant = as_plant(plant)
-        pairs = _pairs(pairs)
-        t_final = _positive_time(t_final, "t_final")
-        x0 = _vector(initial_state, plant.nstates, "initial_state")
-        K = len(pairs)
-        if initial_potentials is None:
-            xi0 = np.zeros((K, 2))
-        else:
-            try:
-                xi0 = np.array(initial_potentials, dtype=float)
-            except (TypeError, ValueError):
-                raise ValueError("initial_potentials must be a real (K, 2) array") from None
-            if xi0.shape == (2,) and K == 1:
-                xi0 = xi0.reshape(1, 2)
-            if xi0.shape != (K, 2):
-                raise ValueError(f"initial_potentials must have shape ({K}, 2), got {xi0.shape}")
-            if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
-                raise ValueError("initial_potentials must be finite and >= 0")
-        if type(max_jumps) is not int and (isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral)) \
-                or max_jumps < 0:
-            raise ValueError(f"max_jumps must be a non-negative integer, got {max_jumps!r}")
-        max_jumps = min(int(max_jumps), 2**63 - 1)  # beyond 64 bits: no limit in practice
-        try:
-            state_bound = float(state_bound)
-        except (TypeError, ValueError):
-            raise ValueError(f"state_bound must be a number, got {state_bound!r}") from None
-        if not state_bound > 0:
-            raise ValueError(f"state_bound must be > 0, got {state_bound}")
-        ws = t_final / 2 if window_start is None else float(window_start)
-        if not math.isfinite(ws):
-            raise ValueError(f"window_start must be finite, got {ws}")
-        if disturbance is None and disturbance_matrix is None and noise is None:
-            system, self._alpha, self._inputs = _cached_system(plant, pairs)
-            E = None
-        else:
-            system, E, noise = build_system(plant, pairs, disturbance=disturbance,
-                                            disturbance_matrix=disturbance_matrix, noise=noise)
-            self._alpha = np.array([p.alpha for p in pairs], dtype=float).reshape(len(pairs), 2)
-            self._inputs = np.array([p.input for p in pairs], dtype=np.int64)
-        self.plant, self.pairs, self.t_final = plant, pairs, t_final
-        self.initial_state, self.initial_potentials = x0, xi0
-        self.disturbance, self.noise, self.disturbance_matrix = disturbance, noise, E
-        self.record_events = bool(record_events)
-        self._system = system
-        self._sim = cpp.Simulator(system, x0, xi0, t_final=t_final, max_jumps=int(max_jumps),
-                                  state_bound=state_bound, record=self.record_events, window_start=ws)
+        run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
+                        disturbance, disturbance_matrix, noise, record_events, window_start)
+        self._run = run
+        self.plant, self.pairs, self.t_final = run.plant, run.pairs, run.t_final
+        self.initial_state, self.initial_potentials = run.x0, run.xi0
+        self.disturbance, self.noise, self.disturbance_matrix = run.disturbance, run.noise, run.E
+        self.record_events = run.record
+        self._system = run.system
+        self._sim = cpp.Simulator(run.system, run.x0, run.xi0, **run.engine_options())
         self._spikes, self._segments = [], []
         self._new = None
 
@@ -249,18 +212,84 @@ class Simulator:
     def result(self) -> SimulationResult:
         """The arc so far as a :class:`SimulationResult`."""
         sim = self._sim
-        n, dim = self.plant.nstates, sim.dim
+        dim = sim.dim
         sp = _concat(self._spikes, dim)
         seg = _concat_segments(self._segments, dim, len(sim.watched)) if self.record_events and self._segments else None
-        return SimulationResult(
-            plant=self.plant, pairs=self.pairs,
-            spikes=SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=self.plant.B,
-                              alpha=self._alpha, inputs=self._inputs, nstates=n),
-            termination=sim.termination, t_final=self.t_final, t_end=float(sim.time),
-            initial_state=self.initial_state, final_state=np.array(sim.state),
-            initial_potentials=self.initial_potentials, final_potentials=np.array(sim.potentials),
-            metrics=dict(sim.metrics), disturbance=self.disturbance, noise=self.noise,
-            disturbance_matrix=self.disturbance_matrix, _system=self._system, _segments=seg)
+        return _result(self._run, sim.termination, float(sim.time), np.array(sim.state), np.array(sim.potentials),
+                       dict(sim.metrics), sp, seg)
+
+
+class _Run:
+    """The validated arguments of one run, shared by :class:`Simulator` and :func:`simulate`."""
+
+    __slots__ = ("plant", "pairs", "t_final", "x0", "xi0", "max_jumps", "state_bound", "window_start",
+                 "disturbance", "noise", "E", "record", "system", "alpha", "inputs")
+
+    def engine_options(self) -> dict:
+        return {"t_final": self.t_final, "max_jumps": self.max_jumps, "state_bound": self.state_bound,
+                "record": self.record, "window_start": self.window_start}
+
+
+def _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
+              disturbance, disturbance_matrix, noise, record_events, window_start) -> _Run:
+    run = _Run()
+    run.plant = plant = as_plant(plant)
+    run.pairs = pairs = _pairs(pairs)
+    run.t_final = t_final = _positive_time(t_final, "t_final")
+    run.x0 = _vector(initial_state, plant.nstates, "initial_state")
+    K = len(pairs)
+    if initial_potentials is None:
+        xi0 = np.zeros((K, 2))
+    else:
+        try:
+            xi0 = np.array(initial_potentials, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("initial_potentials must be a real (K, 2) array") from None
+        if xi0.shape == (2,) and K == 1:
+            xi0 = xi0.reshape(1, 2)
+        if xi0.shape != (K, 2):
+            raise ValueError(f"initial_potentials must have shape ({K}, 2), got {xi0.shape}")
+        if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
+            raise ValueError("initial_potentials must be finite and >= 0")
+    run.xi0 = xi0
+    if type(max_jumps) is not int and (isinstance(max_jumps, bool) or not isinstance(max_jumps, numbers.Integral)) \
+            or max_jumps < 0:
+        raise ValueError(f"max_jumps must be a non-negative integer, got {max_jumps!r}")
+    run.max_jumps = min(int(max_jumps), 2**63 - 1)  # beyond 64 bits: no limit in practice
+    try:
+        state_bound = float(state_bound)
+    except (TypeError, ValueError):
+        raise ValueError(f"state_bound must be a number, got {state_bound!r}") from None
+    if not state_bound > 0:
+        raise ValueError(f"state_bound must be > 0, got {state_bound}")
+    run.state_bound = state_bound
+    ws = t_final / 2 if window_start is None else float(window_start)
+    if not math.isfinite(ws):
+        raise ValueError(f"window_start must be finite, got {ws}")
+    run.window_start = ws
+    if disturbance is None and disturbance_matrix is None and noise is None:
+        run.system, run.alpha, run.inputs = _cached_system(plant, pairs)
+        run.E = None
+    else:
+        run.system, run.E, noise = build_system(plant, pairs, disturbance=disturbance,
+                                                disturbance_matrix=disturbance_matrix, noise=noise)
+        run.alpha = np.array([p.alpha for p in pairs], dtype=float).reshape(len(pairs), 2)
+        run.inputs = np.array([p.input for p in pairs], dtype=np.int64)
+    run.disturbance, run.noise = disturbance, noise
+    run.record = bool(record_events)
+    return run
+
+
+def _result(run: _Run, termination, t_end: float, state, potentials, metrics: dict, sp: dict,
+            seg: dict | None) -> SimulationResult:
+    return SimulationResult(
+        plant=run.plant, pairs=run.pairs,
+        spikes=SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=run.plant.B,
+                          alpha=run.alpha, inputs=run.inputs, nstates=run.plant.nstates),
+        termination=termination, t_final=run.t_final, t_end=t_end,
+        initial_state=run.x0, final_state=state, initial_potentials=run.xi0, final_potentials=potentials,
+        metrics=metrics, disturbance=run.disturbance, noise=run.noise, disturbance_matrix=run.E,
+        _system=run.system, _segments=seg)
 
 
 def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
@@ -337,10 +366,6 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
     >>> round(float(res.spikes.time[0]), 12)
     0.004993750032
     """
-    sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
-                    max_jumps=max_jumps, state_bound=state_bound, disturbance=disturbance,
-                    disturbance_matrix=disturbance_matrix, noise=noise, record_events=record_events,
-                    window_start=window_start)
     if chunks is None:
         chunks = 200 if (progress or recording is not None) else 1
     if type(chunks) is not int and (isinstance(chunks, bool) or not isinstance(chunks, numbers.Integral)) \
@@ -350,6 +375,20 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
         raise ValueError("recording= needs the flow segments: use record_events=True")
     if rerun_options is not None and recording is None:
         raise ValueError("rerun_options given without a recording")
+    if chunks == 1 and not progress and recording is None:
+        # One engine call for the whole run: on short runs each crossing into the engine
+        # costs about as much as a hundred spikes.
+        import neurospike_cpp as cpp
+
+        run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
+                        disturbance, disturbance_matrix, noise, record_events, window_start)
+        out = cpp.run(run.system, run.x0, run.xi0, **run.engine_options())
+        return _result(run, out["termination"], out["time"], out["state"], out["potentials"], out["metrics"],
+                       out["spikes"], out["segments"])
+    sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
+                    max_jumps=max_jumps, state_bound=state_bound, disturbance=disturbance,
+                    disturbance_matrix=disturbance_matrix, noise=noise, record_events=record_events,
+                    window_start=window_start)
     streamer = None
     if recording is not None:
         from .rerun_log import RerunStreamer

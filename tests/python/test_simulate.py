@@ -193,3 +193,24 @@ def test_engine_system_cache_is_per_plant_and_pairs_and_weak():
     del plant, first, other, again, fresh
     gc.collect()
     assert len(simulate_module._SYSTEMS) == before - 2  # both plants gone, their Systems too
+
+
+def test_one_call_run_equals_the_incremental_simulator():
+    # simulate() makes one engine call for a whole run; Simulator advances in steps.  Same arc.
+    A = np.array([[0.05, 1.0, 0.0, 0.0], [-1.0, 0.05, 0.2, 0.0], [0.0, 0.0, 0.05, 1.5], [0.1, 0.0, -1.5, 0.05]])
+    plant = ns.Plant(A, [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]], [[1.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.7]])
+    pairs = [ns.NeuronPair((0.02, 0.024), (0.2, 0.3), (0.002, 0.0024), output=0, input=0),
+             ns.NeuronPair((0.03, 0.02), (0.1, 0.2), (0.0016, 0.002), output=1, input=1)]
+    one = ns.simulate(plant, pairs, 30.0, [1.0, -0.5, 0.5, 1.0])
+    sim = ns.Simulator(plant, pairs, 30.0, [1.0, -0.5, 0.5, 1.0])
+    for t in np.linspace(0.0, 30.0, 8)[1:]:
+        sim.advance_to(t)
+    inc = sim.result()
+    assert len(one.spikes) > 100 and one.termination == inc.termination == ns.Termination.T_FINAL
+    np.testing.assert_allclose(one.spikes.time, inc.spikes.time, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(one.spikes.pair, inc.spikes.pair)
+    np.testing.assert_array_equal(one.spikes.neuron, inc.spikes.neuron)
+    np.testing.assert_allclose(one.final_state, inc.final_state, rtol=0, atol=1e-12)
+    assert one.metrics.keys() == inc.metrics.keys() and one.metrics["spikes"] == inc.metrics["spikes"]
+    t = np.linspace(0.0, 30.0, 301)
+    np.testing.assert_allclose(one.sample(t).states, inc.sample(t).states, rtol=0, atol=1e-12)
