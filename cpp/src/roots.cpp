@@ -42,6 +42,23 @@ void eval3(const double* c, int deg, double s, double& v, double& dv, double& d2
   d2v = e0 + e1;
 }
 
+// p(s) by power sums (see eval3): used where only the value is needed and Horner's chain
+// would dominate, as at the right end of a monotone interval.
+double eval1(const double* c, int deg, double s) {
+  const double s2 = s * s;
+  double pe = s2, po = s * s2;  // s^m for the even and the odd m of each pair
+  double v0 = c[0], v1 = (deg >= 1) ? c[1] * s : 0.0;
+  int m = 2;
+  for (; m + 1 <= deg; m += 2) {
+    v0 += c[m] * pe;
+    v1 += c[m + 1] * po;
+    pe *= s2;
+    po *= s2;
+  }
+  if (m <= deg) v0 += c[m] * pe;
+  return v0 + v1;
+}
+
 // Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
 double polish(const double* c, int deg, double w) {
   double lo = 0.0, hi = w;
@@ -149,7 +166,7 @@ bool first_nonpositive(const double* c, int deg, double r, double T, double& roo
     if (d[0] > noise && d[1] - drest > 0.0) continue;  // positive at a and increasing
     if (d[1] + drest < 0.0) {
       // Strictly decreasing: a zero iff the right end is not positive.
-      const double pb = horner(d, deg, w);
+      const double pb = eval1(d, deg, w);
       if (pb > noise) continue;
       if (pb > 0.0) {
         root = iv.b;  // stays within the enclosure: counts as touching
