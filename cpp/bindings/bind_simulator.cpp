@@ -177,7 +177,7 @@ with signals) is the time since the current signal piece began.
         d["segments"] = record ? py::object(take_segments(sim)) : py::object(py::none());
         return d;
       },
-      py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"), py::kw_only(),
+      py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
       py::arg("t_final"), py::arg("max_jumps"),
       py::arg("state_bound") = std::numeric_limits<double>::infinity(), py::arg("record") = true,
       py::arg("window_start") = 0.0,

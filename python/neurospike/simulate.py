@@ -382,7 +382,8 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
 
         run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
                         disturbance, disturbance_matrix, noise, record_events, window_start)
-        out = cpp.run(run.system, run.x0, run.xi0, **run.engine_options())
+        out = cpp.run(run.system, run.x0, run.xi0, run.t_final, run.max_jumps, run.state_bound, run.record,
+                      run.window_start)  # positional: keyword matching costs a microsecond here
         return _result(run, out["termination"], out["time"], out["state"], out["potentials"], out["metrics"],
                        out["spikes"], out["segments"])
     sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
