@@ -2,7 +2,7 @@
 """Work-precision benchmark of neurospike against the tools a user would otherwise pick.
 
 Issue 7.  The closed loop is the paper's hybrid system (a linear plant driven by
-pairs of leaky integrate-and-fire neurons, see /tmp/api_contract.md and the README):
+pairs of leaky integrate-and-fire neurons, see the README):
 
     x'        = A x                                   (flow)
     xi_{k,1}' = -mu_{k,1} xi_{k,1} + max(0,  y_{o_k}),   y = C x
@@ -272,7 +272,7 @@ class _Loop:
 
 
 def simulate_solve_ivp(A, B, C, pairs, x0, t_end, *, method="DOP853", rtol=1e-8, atol=None, xi0=None,
-                       max_restarts=10**6) -> Spikes:
+                       max_restarts=10**6, loop: "_Loop | None" = None) -> Spikes:
     """Event-driven simulation with scipy's solve_ivp: one call per flow interval.
 
     Terminal events: one per neuron (threshold crossing upwards) and one per watched output
@@ -280,7 +280,7 @@ def simulate_solve_ivp(A, B, C, pairs, x0, t_end, *, method="DOP853", rtol=1e-8,
     from the event state; at a threshold event all neurons at their threshold fire in pair
     order and the jumps are applied before the restart.
     """
-    loop = _Loop(A, B, C, pairs)
+    loop = loop or _Loop(A, B, C, pairs)
     n = loop.n
     if atol is None:
         atol = 1e-2 * rtol
@@ -433,9 +433,10 @@ class _LinearStep:
             self.M = I + (h / 6.0) * (L @ (I + 2.0 * S2 + 2.0 * S3 + S4))
 
 
-def fixed_step(A, B, C, pairs, x0, t_end, *, scheme="rk4", dt=1e-3, xi0=None) -> Spikes:
+def fixed_step(A, B, C, pairs, x0, t_end, *, scheme="rk4", dt=1e-3, xi0=None,
+               loop: "_Loop | None" = None) -> Spikes:
     """Same grid values as `fixed_step_loop`, vectorised over runs of steps (see module doc)."""
-    loop = _Loop(A, B, C, pairs)
+    loop = loop or _Loop(A, B, C, pairs)
     n, nz = loop.n, loop.nz
     step = _STEPS[scheme]
     nsteps = int(math.floor(t_end / dt + 1e-9))
@@ -495,11 +496,19 @@ def fixed_step(A, B, C, pairs, x0, t_end, *, scheme="rk4", dt=1e-3, xi0=None) ->
 # --------------------------------------------------------------------------- neurospike
 
 
-def simulate_neurospike(A, B, C, pairs, x0, t_end, *, xi0=None) -> Spikes:
+def neurospike_model(A, B, C, pairs) -> tuple:
+    """The plant and pairs as neurospike objects (built once per problem, like the peers' _Loop)."""
     import neurospike as ns
 
     plant = ns.Plant(A, B, C)
     npairs = [ns.NeuronPair(p["alpha"], p["mu"], p["delta"], output=p["output"], input=p["input"]) for p in pairs]
+    return plant, npairs
+
+
+def simulate_neurospike(A, B, C, pairs, x0, t_end, *, xi0=None, model: tuple | None = None) -> Spikes:
+    import neurospike as ns
+
+    plant, npairs = model or neurospike_model(A, B, C, pairs)
     res = ns.simulate(plant, npairs, t_end, x0, initial_potentials=xi0)
     return Spikes(np.asarray(res.spikes.time, dtype=float), np.asarray(res.spikes.pair, dtype=int),
                   np.asarray(res.spikes.neuron, dtype=int))
@@ -631,20 +640,24 @@ def settings(quick: bool, horizon_by_problem: dict, step_budget: float) -> dict:
     dts = [1e-3, 1e-4] if quick else [10.0**-e for e in range(2, 7)]
     out = {}
     for problem in PROBLEMS:
+        # Every tool's model (neurospike's Plant and NeuronPairs, the peers' matrices) is built
+        # once per problem, outside the timed calls: a user defines the model once.
+        model = neurospike_model(problem.A, problem.B, problem.C, problem.pairs)
+        loop = _Loop(problem.A, problem.B, problem.C, problem.pairs)
         s = [Setting("neurospike", "", math.nan,
-                     lambda p, T: simulate_neurospike(p.A, p.B, p.C, p.pairs, p.x0, T))]
+                     lambda p, T, m=model: simulate_neurospike(p.A, p.B, p.C, p.pairs, p.x0, T, model=m))]
         for method in ("RK45", "DOP853", "LSODA"):
             for rtol in rtols:
                 s.append(Setting(method, f"rtol={rtol:.0e}", rtol,
-                                 lambda p, T, m=method, r=rtol: simulate_solve_ivp(p.A, p.B, p.C, p.pairs, p.x0, T,
-                                                                                   method=m, rtol=r)))
+                                 lambda p, T, m=method, r=rtol, lp=loop: simulate_solve_ivp(
+                                     p.A, p.B, p.C, p.pairs, p.x0, T, method=m, rtol=r, loop=lp)))
         for scheme, name in (("euler", "Euler"), ("rk4", "RK4")):
             for dt in dts:
                 if horizon_by_problem[problem.key] / dt > step_budget:
                     continue  # keeps the full run under 10 minutes; reported as skipped
                 s.append(Setting(name, f"dt={dt:.0e}", dt,
-                                 lambda p, T, sc=scheme, h=dt: fixed_step(p.A, p.B, p.C, p.pairs, p.x0, T,
-                                                                          scheme=sc, dt=h)))
+                                 lambda p, T, sc=scheme, h=dt, lp=loop: fixed_step(p.A, p.B, p.C, p.pairs, p.x0, T,
+                                                                                   scheme=sc, dt=h, loop=lp)))
         out[problem.key] = s
     return out
 
@@ -682,7 +695,9 @@ def _fmt_time(s: float) -> str:
 
 METHOD_NOTE = (
     "Time per spike: median wall time of one simulation of the horizon (several repetitions, all tools "
-    "in one process, neurospike timed before and after the peers) divided by the reference spikes in it. "
+    "in one process, neurospike timed before and after the peers) divided by the reference spikes in it; "
+    "every tool's model (neurospike's Plant and NeuronPairs, the peers' matrices) is built once per "
+    "problem, outside the timed calls. "
     "Error: max |t - t_ref| over the spikes paired with the mpmath reference (40 digits); a spike pairs "
     "with a reference spike of the same (pair, neuron) closer than half the gap to its neighbours; "
     "unpaired ones are missed/extra. solve_ivp: terminal threshold and output-sign events, restart after "
