@@ -8,6 +8,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -63,38 +66,59 @@ void bind_batch(py::module_& m) {
         }
         std::vector<BatchOutcome> out;
         std::atomic<long long> done{0};
-        std::atomic<bool> finished{false};
+        std::atomic<bool> stop{false};
         bool interrupted = false;
+        // A failing progress callback must not lose the runs: it is reported once, as a
+        // RuntimeWarning, and not called again. Called with the GIL held.
+        bool progress_failed = false;
+        auto report = [&]() {
+          if (progress.is_none() || progress_failed) return;
+          try {
+            progress(done.load(), static_cast<long long>(R));
+          } catch (py::error_already_set& e) {
+            progress_failed = true;
+            const std::string msg = std::string("run_batch: the progress callback raised (") + e.what() +
+                                    "); progress is no longer reported, the runs go on";
+            if (PyErr_WarnEx(PyExc_RuntimeWarning, msg.c_str(), 1) != 0) PyErr_Clear();
+          }
+        };
         {
+          // The runs go on a worker pool started from a helper thread while this (the calling,
+          // usually main) thread waits with the GIL released, waking every 50 ms to poll for
+          // Ctrl-C and to report progress: Python handles signals only in the main thread, so
+          // the workers themselves could never see a Ctrl-C.
+          std::mutex m_done;
+          std::condition_variable cv_done;
+          bool finished = false;
+          std::exception_ptr failure;
           py::gil_scoped_release release;
-          auto check = [&interrupted]() {
+          std::thread runner([&]() {
+            try {
+              out = run_batch(runs, workers, [&stop]() { return stop.load(); }, &done);
+            } catch (...) {
+              failure = std::current_exception();
+            }
+            std::lock_guard<std::mutex> lock(m_done);
+            finished = true;
+            cv_done.notify_all();
+          });
+          while (true) {
+            {
+              std::unique_lock<std::mutex> lock(m_done);
+              if (cv_done.wait_for(lock, std::chrono::milliseconds(50), [&] { return finished; })) break;
+            }
             py::gil_scoped_acquire acquire;
             if (PyErr_CheckSignals() != 0) {
-              PyErr_Clear();
+              PyErr_Clear();  // the unfinished runs report INTERRUPTED; the finished ones are kept
               interrupted = true;
+              stop.store(true);
             }
-            return interrupted;
-          };
-          std::thread reporter;
-          if (!progress.is_none()) {
-            // Progress is reported from one thread while the workers run.
-            reporter = std::thread([&]() {
-              while (!finished.load()) {
-                std::this_thread::sleep_for(std::chrono::milliseconds(100));
-                py::gil_scoped_acquire acquire;
-                try {
-                  progress(done.load(), static_cast<long long>(R));
-                } catch (py::error_already_set&) {
-                  PyErr_Clear();
-                }
-              }
-            });
+            report();
           }
-          out = run_batch(runs, workers, check, &done);
-          finished.store(true);
-          if (reporter.joinable()) reporter.join();
+          runner.join();
+          if (failure) std::rethrow_exception(failure);
         }
-        if (!progress.is_none()) progress(done.load(), static_cast<long long>(R));
+        report();
         // Columnar results.
         py::array_t<int> term(static_cast<py::ssize_t>(R));
         py::array_t<long long> spikes(static_cast<py::ssize_t>(R)), steps(static_cast<py::ssize_t>(R));
@@ -159,7 +183,8 @@ released, keeping only per-run metrics.
 systems: list of System (one per run, may repeat); initial_states: (runs, n_max) with each
 run taking its first n entries; initial_potentials: (runs, K_max, 2) or None (zeros);
 t_final, window_start: (runs,); keep_events: indices of runs whose spikes are returned;
-progress: callable(done, total) called about every 0.1 s.
+progress: callable(done, total) called about every 0.05 s and at the end (if it raises, a
+RuntimeWarning says so and it is not called again; the runs are kept).
 
 Returns a dict of per-run arrays: termination (int codes of Termination), spikes, steps,
 t_end, last_spike_time, min_isi, min_isi_window, max_abs_x_window, max_abs_y_window; lists

@@ -718,6 +718,63 @@ def test_ctrl_c_stops_a_long_run_and_keeps_the_events(kind):
         assert r["recorded"] == r["spikes"] and r["sample_ok"]
 
 
+SWEEP_SIGINT_CHILD = r'''
+import json, sys, time
+import numpy as np
+import neurospike as ns
+base = ns.SweepBase(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), [20.0],
+                    t_final=1e7, max_jumps=10**12)  # each row ~10 s
+print("started", flush=True)
+df = ns.sweep(base, {"delta": np.linspace(0.05, 0.2, 6)}, workers=int(sys.argv[1]))
+print(json.dumps(dict(interrupted=bool(df.attrs["interrupted"]),
+                      terminations=sorted(set(df["termination"].astype(str))))), flush=True)
+'''
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_stops_a_threaded_sweep(workers):
+    # Python handles signals only in its main thread: the batch runner must poll there, not
+    # in its worker threads (with 2 workers a Ctrl-C once went unseen until every run ended).
+    with subprocess.Popen([PY, "-c", SWEEP_SIGINT_CHILD, str(workers)], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True) as p:
+        try:
+            assert p.stdout.readline().strip() == "started"
+            time.sleep(1.0)
+            sent = time.monotonic()
+            p.send_signal(signal.SIGINT)
+            p.wait(timeout=15)
+            stopped = time.monotonic() - sent
+            so, se = p.stdout.read(), p.stderr.read()
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert p.returncode == 0, se[-3000:]
+    r = json.loads(so.strip().splitlines()[-1])
+    assert r["interrupted"] and any("INTERRUPTED" in t for t in r["terminations"]), r
+    assert stopped < 2.0, f"took {stopped:.2f} s to stop after SIGINT"
+
+
+def test_a_failing_progress_callback_warns_and_keeps_the_runs():
+    import importlib
+
+    import neurospike_cpp as cpp
+
+    build_system = importlib.import_module("neurospike.simulate").build_system
+    system = build_system(ns.Plant([[1.0]], [[1.0]], [[1.0]]), (ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1),))[0]
+    calls = []
+
+    def progress(done, total):
+        calls.append(done)
+        raise RuntimeError("bar closed")
+
+    with pytest.warns(RuntimeWarning, match="progress callback raised .*bar closed"):
+        res = cpp.run_batch([system] * 3, np.full((3, 1), 20.0), t_final=np.full(3, 20.0), max_jumps=10**6,
+                            state_bound=1e150, window_start=np.full(3, 10.0), workers=2, progress=progress)
+    assert len(calls) == 1  # not called again after it raised
+    assert list(res["spikes"]) == [84, 84, 84] and all(e is None for e in res["error"])
+
+
 # --------------------------------------------------------------------------
 # memory: record_events=False keeps RSS bounded whatever the spike count
 # --------------------------------------------------------------------------
