@@ -92,13 +92,14 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   flow_.set_piece(0.0);
   update_next_break();
   // Steps are at most 1 / ||M||_inf long; refuse horizons that would need more steps than
-  // could ever run (a leak or gain of 1e300, say) instead of appearing to hang.
+  // could ever run (a leak or gain of 1e300, say) instead of appearing to hang. The limit is
+  // years of steps, so that a far horizon bounded by max_jumps ("run 1e6 spikes") still runs.
   const double steps_needed = opt_.t_final / flow_.max_step();
-  if (steps_needed > 1e12) {
+  if (steps_needed > 1e15) {
     std::ostringstream s;
     s << "the closed loop's rate ||M||_inf = " << 1.0 / flow_.max_step() << " needs about "
       << steps_needed << " steps to reach t_final = " << opt_.t_final
-      << " (more than 1e12): rescale time or the plant/neuron parameters";
+      << " (more than 1e15): rescale time or the plant/neuron parameters";
     throw std::invalid_argument(s.str());
   }
   note_state_for_metrics();

@@ -245,6 +245,9 @@ def test_simulate_extreme_magnitudes_terminate_with_a_clear_cause():
     # a kick of 1e300 (alpha 1e300 on delta 1e-300) lands beyond the bound
     res = _sim(pairs=ns.NeuronPair(alpha=1e300, mu=0.5, delta=1e-300))
     assert res.termination == T.STATE_BOUND and len(res.spikes) == 1
+    # a far horizon bounded by max_jumps is a normal request ("run 1000 spikes"), not refused
+    far = _sim(t_final=1e12, max_jumps=1000, record_events=False)
+    assert far.termination == T.MAX_JUMPS and far.metrics["spikes"] == 1000
     # A = 1e300: ~1e300 steps to t_final; refused up front with the step count
     with pytest.raises(ValueError, match="steps"):
         _sim(plant=ns.Plant([[1e300]], [[1.0]], [[1.0]]))
