@@ -826,6 +826,20 @@ def _loop_cost_note() -> str:
     return "Fixed-step cost (scalar problem, dt = 1e-5): " + "; ".join(out) + "."
 
 
+def _call_overhead_note(rows: list) -> str:
+    """neurospike's fixed cost per call, measured as a run over a horizon too short for a spike."""
+    out = []
+    for problem in PROBLEMS:
+        model = neurospike_model(problem.A, problem.B, problem.C, problem.pairs)
+        empty, got = time_call(lambda: simulate_neurospike(problem.A, problem.B, problem.C, problem.pairs, problem.x0,
+                                                            1e-9, model=model), 5)
+        assert len(got) == 0
+        total = next(r.seconds for r in rows if r.problem == problem.key and r.tool == "neurospike")
+        out.append(f"{problem.key} {_fmt_time(statistics.median(empty))} of {_fmt_time(total)}")
+    return ("neurospike's fixed cost per call (a run too short for any spike: validation, the engine call, "
+            "building the result), of the whole call: " + "; ".join(out) + ".")
+
+
 def _insane(tool: str, param: float, got: Spikes, ref: Reference, K: int) -> str | None:
     """Why a peer's output is not a sane spike train for its setting, or None."""
     N = len(ref.spikes)
@@ -902,6 +916,8 @@ def run(quick: bool, figure: Path | None, markdown: Path | None, repeats: int, s
             more, _ = time_call(lambda: ns_setting.run(problem, T), repeats)
             rows.insert(first_row, _row(problem, ns_setting, ns_samples + more, ns_got, ref))
     loop_note = "" if quick else _loop_cost_note()
+    if with_neurospike:
+        loop_note = (loop_note + " " + _call_overhead_note(rows)).strip()
     print(loop_note)
     header = (f"Measured with `tools/bench_peers.py{' --quick' if quick else ''}` on {os.cpu_count()} cores "
               f"({time.strftime('%Y-%m-%d')}). " + METHOD_NOTE)
