@@ -167,15 +167,9 @@ with signals) is the time since the current signal piece began.
         Simulator sim(system, initial_state, initial_potentials,
                       make_options(t_final, max_jumps, state_bound, record), window_start);
         const Termination term = advance_released(sim, t_final);
-        py::dict d;
-        d["termination"] = term;
-        d["time"] = sim.time();
-        d["state"] = sim.state();
-        d["potentials"] = sim.potentials();
-        d["metrics"] = metrics_dict(sim);
-        d["spikes"] = take_spikes(sim);
-        d["segments"] = record ? py::object(take_segments(sim)) : py::object(py::none());
-        return d;
+        return py::make_tuple(term, sim.time(), sim.state(), sim.potentials(), metrics_dict(sim),
+                              take_spikes(sim),
+                              record ? py::object(take_segments(sim)) : py::object(py::none()));
       },
       py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
       py::arg("t_final"), py::arg("max_jumps"),

@@ -39,9 +39,9 @@ class SpikeTrain:
 
     def __init__(self, time, pair, neuron, jump, z_before, *, B, alpha, inputs, nstates):
         self.time = _ro(time)
-        self.pair = _ro(pair.astype(np.int64, copy=False))
-        self.neuron = _ro(neuron.astype(np.int64, copy=False))
-        self.jump = _ro(jump.astype(np.int64, copy=False))
+        self.pair = _ro(_int64(pair))
+        self.neuron = _ro(_int64(neuron))
+        self.jump = _ro(_int64(jump))
         self._z = z_before
         self._B, self._alpha, self._inputs, self._n = B, alpha, inputs, nstates
         self._cache = {}
@@ -95,6 +95,13 @@ class SpikeTrain:
 def _ro(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
+
+
+_INT64 = np.dtype(np.int64)
+
+
+def _int64(a: np.ndarray) -> np.ndarray:
+    return a if a.dtype is _INT64 or a.dtype == _INT64 else a.astype(np.int64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,6 +204,14 @@ class SimulationResult:
     disturbance_matrix: np.ndarray | None = None
     _system: object = field(default=None, repr=False)
     _segments: dict | None = field(default=None, repr=False)
+
+    @classmethod
+    def _make(cls, **fields) -> "SimulationResult":
+        # The engine's own results, already checked: filling __dict__ directly skips the frozen
+        # dataclass's per-field object.__setattr__ calls, a visible share of a short run.
+        obj = object.__new__(cls)
+        obj.__dict__.update(fields)
+        return obj
 
     @property
     def recorded(self) -> bool:

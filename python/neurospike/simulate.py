@@ -282,7 +282,7 @@ def _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jump
 
 def _result(run: _Run, termination, t_end: float, state, potentials, metrics: dict, sp: dict,
             seg: dict | None) -> SimulationResult:
-    return SimulationResult(
+    return SimulationResult._make(
         plant=run.plant, pairs=run.pairs,
         spikes=SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=run.plant.B,
                           alpha=run.alpha, inputs=run.inputs, nstates=run.plant.nstates),
@@ -384,8 +384,7 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
                         disturbance, disturbance_matrix, noise, record_events, window_start)
         out = cpp.run(run.system, run.x0, run.xi0, run.t_final, run.max_jumps, run.state_bound, run.record,
                       run.window_start)  # positional: keyword matching costs a microsecond here
-        return _result(run, out["termination"], out["time"], out["state"], out["potentials"], out["metrics"],
-                       out["spikes"], out["segments"])
+        return _result(run, *out)
     sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
                     max_jumps=max_jumps, state_bound=state_bound, disturbance=disturbance,
                     disturbance_matrix=disturbance_matrix, noise=noise, record_events=record_events,

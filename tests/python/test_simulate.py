@@ -214,3 +214,13 @@ def test_one_call_run_equals_the_incremental_simulator():
     assert one.metrics.keys() == inc.metrics.keys() and one.metrics["spikes"] == inc.metrics["spikes"]
     t = np.linspace(0.0, 30.0, 301)
     np.testing.assert_allclose(one.sample(t).states, inc.sample(t).states, rtol=0, atol=1e-12)
+
+
+def test_fast_result_construction_fills_every_field():
+    import dataclasses
+
+    res = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), 20.0, [20.0])
+    assert set(vars(res)) == {f.name for f in dataclasses.fields(res)}
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.t_end = 0.0
+    assert res.spikes.pair.dtype == np.int64 and not res.spikes.pair.flags.writeable
