@@ -20,8 +20,8 @@ void taylor_shift(const double* c, int deg, double a, double* d);
 // exceeds r plus the rounding of that bound; otherwise it is halved, left half first, so
 // the first zero is never skipped, however close two zeros are or however tangentially f
 // approaches zero. Once f is provably decreasing on an interval with a sign change, the zero
-// is polished by safeguarded Newton to machine precision. Where halving reaches rounding
-// resolution without deciding, a value within the enclosure counts as a zero: a function
+// is polished by safeguarded Halley iteration to machine precision. Where halving reaches
+// rounding resolution without deciding, a value within the enclosure counts as a zero: a function
 // that touches zero exactly is a zero, one that stays above the enclosure is not.
 //
 // Returns true and the zero in `root`, or false when f is provably positive on (0, T].
