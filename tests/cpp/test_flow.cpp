@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
+#include <vector>
 
 using namespace neurospike;
 
@@ -96,4 +99,62 @@ TEST(Flow, OutputSignFromFirstSignificantDerivative) {
   f.expand_outputs(z, 0.1);
   EXPECT_EQ(f.signs()[0], -1);
   EXPECT_EQ(f.zero_order(0), 1);
+}
+
+TEST(Flow, FusedSmallSystemKernelMatchesTheGeneralPathBitForBit) {
+  // Signal-free plants of 1 to 4 states with 1 or 2 pairs take a fused kernel; the same plant
+  // with an identically zero disturbance takes the general path. The kernel is meant to do the
+  // very same operations, so every coefficient must agree exactly, not just to rounding.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int compared = 0;
+  for (int n = 1; n <= 4; ++n) {
+    for (int K = 1; K <= 2; ++K) {
+      for (int trial = 0; trial < 5; ++trial) {
+        System fast;
+        fast.A = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return u(rng); });
+        fast.B = Eigen::MatrixXd::NullaryExpr(n, K, [&]() { return u(rng); });
+        fast.C = Eigen::MatrixXd::NullaryExpr(K, n, [&]() { return u(rng); });
+        for (int k = 0; k < K; ++k) {
+          NeuronPair p;
+          p.alpha[0] = p.alpha[1] = 0.1;
+          p.mu[0] = 0.5 + 0.5 * u(rng);
+          p.mu[1] = 0.5 + 0.5 * u(rng);
+          p.delta[0] = p.delta[1] = 1.0;
+          p.output = k;
+          p.input = k;
+          fast.pairs.push_back(p);
+        }
+        System general = fast;
+        general.E = Eigen::MatrixXd::Zero(n, 1);
+        general.disturbance.times = Eigen::VectorXd::Zero(1);
+        general.disturbance.values = Eigen::MatrixXd::Zero(1, 1);
+        ASSERT_NO_THROW(fast.validate());
+        ASSERT_NO_THROW(general.validate());
+        Flow ff(fast), fg(general);
+        const Eigen::Index dim = n + 2 * K;
+        ASSERT_EQ(fg.dim(), dim + 1);
+        std::vector<double> zf(static_cast<std::size_t>(dim)), zg(static_cast<std::size_t>(dim + 1), 0.0);
+        for (Eigen::Index i = 0; i < dim; ++i) {
+          zf[static_cast<std::size_t>(i)] = (i < n) ? u(rng) : 0.5 * (1.0 + u(rng));
+          zg[static_cast<std::size_t>(i)] = zf[static_cast<std::size_t>(i)];
+        }
+        const double h = 0.9 * std::min(ff.max_step(), fg.max_step());
+        ff.expand_outputs(zf.data(), h);
+        fg.expand_outputs(zg.data(), h);
+        const int nw = static_cast<int>(ff.watched().size());
+        for (int w = 0; w < nw; ++w) ASSERT_EQ(ff.signs()[w], fg.signs()[w]);
+        ff.expand_potentials(ff.signs());
+        fg.expand_potentials(fg.signs());
+        ASSERT_EQ(ff.order(), fg.order()) << "n = " << n << ", K = " << K;
+        for (int m = 0; m <= ff.order(); ++m) {
+          for (Eigen::Index i = 0; i < dim; ++i)
+            ASSERT_EQ(ff.coeff(m)[i], fg.coeff(m)[i]) << "n = " << n << ", K = " << K << ", m = " << m;
+          for (int w = 0; w < nw; ++w) ASSERT_EQ(ff.output_coeff(w)[m], fg.output_coeff(w)[m]);
+        }
+        ++compared;
+      }
+    }
+  }
+  EXPECT_EQ(compared, 40);
 }
