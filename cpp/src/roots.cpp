@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace neurospike {
@@ -10,53 +11,65 @@ namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-// p, p' and p'' at s. Power sums, not Horner: Horner's multiply-add per coefficient is one
-// long dependency chain, while here the powers step by s^2 in two interleaved chains and
-// each sum has an accumulator per parity, so the work runs at the machine's throughput. The
-// error bound is the same, a few ulp of sum |c_m| s^m.
-void eval3(const double* c, int deg, double s, double& v, double& dv, double& d2v) {
-  double P[kMaxOrder + 1];
-  P[0] = 1.0;
-  P[1] = s;
-  const double s2 = s * s;
-  for (int m = 2; m <= deg; ++m) P[m] = P[m - 2] * s2;
-  double v0 = c[0], v1 = c[1] * s, d0 = c[1], d1 = 0.0, e0 = 0.0, e1 = 0.0;
-  int m = 2;
-  for (; m + 1 <= deg; m += 2) {
-    const double a = c[m], b = c[m + 1];
-    v0 += a * P[m];
-    v1 += b * P[m + 1];
-    d0 += (m * a) * P[m - 1];
-    d1 += ((m + 1) * b) * P[m];
-    e0 += (m * (m - 1) * a) * P[m - 2];
-    e1 += ((m + 1) * m * b) * P[m - 1];
+// m and m (m - 1) as doubles, for the derivative sums: a table load instead of an integer
+// product and a conversion per term (the values are exact, so the results are the same).
+struct Orders {
+  double v[kMaxOrder + 2], v2[kMaxOrder + 2];
+  constexpr Orders() : v(), v2() {
+    for (int m = 0; m <= kMaxOrder + 1; ++m) {
+      v[m] = m;
+      v2[m] = m * (m - 1);
+    }
   }
-  if (m <= deg) {
-    const double a = c[m];
-    v0 += a * P[m];
-    d0 += (m * a) * P[m - 1];
-    e0 += (m * (m - 1) * a) * P[m - 2];
-  }
-  v = v0 + v1;
-  dv = d0 + d1;
-  d2v = e0 + e1;
+};
+constexpr Orders kOrder{};
+
+// Two doubles in one SSE2/NEON register (GCC and Clang vector extensions), for the power sums
+// below: lane 0 takes the even orders, lane 1 the odd ones, so each sum has two accumulators
+// and the powers advance by s^2 in both lanes at once. Lane-wise IEEE arithmetic: the results
+// are those of the same sums written with scalars, on any machine.
+typedef double V2 __attribute__((vector_size(16)));
+typedef long long V2i __attribute__((vector_size(16)));
+
+V2 load2(const double* p) {
+  V2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
 }
 
-// p(s) by power sums (see eval3): used where only the value is needed and Horner's chain
-// would dominate, as at the right end of a monotone interval.
-double eval1(const double* c, int deg, double s) {
+V2 abs2(V2 x) {
+  const V2i mask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
+  return reinterpret_cast<V2>(reinterpret_cast<V2i>(x) & mask);
+}
+
+// p, p' and p'' at s. Power sums, not Horner: Horner's multiply-add per coefficient is one
+// long dependency chain, while here the powers step by s^2 and each sum has an accumulator
+// per parity, so the work runs at the machine's throughput. The error bound is the same, a
+// few ulp of sum |c_m| s^m.
+void eval3(const double* c, int deg, double s, double& v, double& dv, double& d2v) {
   const double s2 = s * s;
-  double pe = s2, po = s * s2;  // s^m for the even and the odd m of each pair
-  double v0 = c[0], v1 = (deg >= 1) ? c[1] * s : 0.0;
+  const V2 step = {s2, s2};
+  V2 pw = {s2, s * s2}, pd = {s, s2}, pe = {1.0, s};  // s^m, s^(m-1), s^(m-2) for m, m + 1
+  V2 v2 = {c[0], c[1] * s}, dv2 = {c[1], 0.0}, e2 = {0.0, 0.0};
   int m = 2;
   for (; m + 1 <= deg; m += 2) {
-    v0 += c[m] * pe;
-    v1 += c[m + 1] * po;
-    pe *= s2;
-    po *= s2;
+    const V2 a = load2(c + m);
+    v2 += a * pw;
+    dv2 += (load2(kOrder.v + m) * a) * pd;
+    e2 += (load2(kOrder.v2 + m) * a) * pe;
+    pw *= step;
+    pd *= step;
+    pe *= step;
   }
-  if (m <= deg) v0 += c[m] * pe;
-  return v0 + v1;
+  if (m <= deg) {  // an even last order: lane 0 only
+    const V2 a = {c[m], 0.0};
+    v2 += a * pw;
+    dv2 += (load2(kOrder.v + m) * a) * pd;
+    e2 += (load2(kOrder.v2 + m) * a) * pe;
+  }
+  v = v2[0] + v2[1];
+  dv = dv2[0] + dv2[1];
+  d2v = e2[0] + e2[1];
 }
 
 // Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
@@ -146,16 +159,33 @@ bool first_nonpositive(const double* c, int deg, double r, double T, double& roo
       taylor_shift(c, deg, iv.a, shifted);
       d = shifted;
     }
-    // Bounds on p and p' over [a, b] from the expansion about a.
-    double rest = 0.0, drest = 0.0, mag = std::abs(d[0]) + std::abs(d[1]) * w;
-    double wm = w;  // w^(m-1)
-    for (int m = 2; m <= deg; ++m) {
-      const double term = std::abs(d[m]) * wm;  // |d_m| w^(m-1)
-      drest += m * term;
-      wm *= w;
-      rest += term * w;
+    // Bounds on p and p' over [a, b] from the expansion about a, and p(b) alongside: the
+    // powers of w come from a table built in two interleaved chains (w^m = w^(m-2) w^2), so
+    // the sums below are independent multiply-adds instead of one chain through w^m.
+    V2 rest2 = {0.0, 0.0}, drest2 = {0.0, 0.0};
+    V2 p2 = {d[0], d[1] * w};  // p(b): even orders in lane 0, odd in lane 1, as in eval3
+    const double w2 = w * w;
+    const V2 step = {w2, w2};
+    V2 pw = {w2, w * w2};  // w^m, w^(m+1)
+    V2 pd = {w, w2};       // w^(m-1), w^m
+    int m = 2;
+    for (; m + 1 <= deg; m += 2) {
+      const V2 dm = load2(d + m), am = abs2(dm);
+      rest2 += am * pw;
+      drest2 += (load2(kOrder.v + m) * am) * pd;
+      p2 += dm * pw;
+      pw *= step;
+      pd *= step;
     }
-    mag += rest;
+    if (m <= deg) {  // an even last order: lane 0 only
+      const V2 dm = {d[m], 0.0}, am = abs2(dm);
+      rest2 += am * pw;
+      drest2 += (load2(kOrder.v + m) * am) * pd;
+      p2 += dm * pw;
+    }
+    const double rest = rest2[0] + rest2[1], drest = drest2[0] + drest2[1];
+    const double p_right = p2[0] + p2[1];
+    const double mag = std::abs(d[0]) + std::abs(d[1]) * w + rest;
     const double noise = r + 8.0 * kEps * mag;
     const double lower = d[0] + std::min(0.0, d[1] * w) - rest;
     if (lower > noise) continue;  // provably positive on [a, b]
@@ -166,7 +196,7 @@ bool first_nonpositive(const double* c, int deg, double r, double T, double& roo
     if (d[0] > noise && d[1] - drest > 0.0) continue;  // positive at a and increasing
     if (d[1] + drest < 0.0) {
       // Strictly decreasing: a zero iff the right end is not positive.
-      const double pb = eval1(d, deg, w);
+      const double pb = p_right;
       if (pb > noise) continue;
       if (pb > 0.0) {
         root = iv.b;  // stays within the enclosure: counts as touching
