@@ -1,5 +1,7 @@
 #include "neurospike/flow.hpp"
 
+#include "simd.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -64,20 +66,29 @@ Flow::Flow(const System& system)
     if (P == 2) {
       switch (n_) {
         case 1: expand_fast_ = &Flow::expand_fast_n<1, 2>; break;
-        case 2: expand_fast_ = &Flow::expand_fast_n<2, 2>; break;
+        case 2: expand_fast_ = &Flow::expand_pairs_n<2, 2>; break;
         case 3: expand_fast_ = &Flow::expand_fast_n<3, 2>; break;
-        case 4: expand_fast_ = &Flow::expand_fast_n<4, 2>; break;
+        case 4: expand_fast_ = &Flow::expand_pairs_n<4, 2>; break;
         default: break;
       }
     } else if (P == 4) {
       switch (n_) {
         case 1: expand_fast_ = &Flow::expand_fast_n<1, 4>; break;
-        case 2: expand_fast_ = &Flow::expand_fast_n<2, 4>; break;
+        case 2: expand_fast_ = &Flow::expand_pairs_n<2, 4>; break;
         case 3: expand_fast_ = &Flow::expand_fast_n<3, 4>; break;
-        case 4: expand_fast_ = &Flow::expand_fast_n<4, 4>; break;
+        case 4: expand_fast_ = &Flow::expand_pairs_n<4, 4>; break;
         default: break;
       }
     }
+  }
+  switch (dim_) {
+    case 3: evaluate_ = &Flow::evaluate_n<3>; break;
+    case 4: evaluate_ = &Flow::evaluate_n<4>; break;
+    case 5: evaluate_ = &Flow::evaluate_n<5>; break;
+    case 6: evaluate_ = &Flow::evaluate_n<6>; break;
+    case 7: evaluate_ = &Flow::evaluate_n<7>; break;
+    case 8: evaluate_ = &Flow::evaluate_n<8>; break;
+    default: break;
   }
   Cw_.resize(nw, n_);
   row_norm_C_.resize(static_cast<std::size_t>(nw));
@@ -89,6 +100,12 @@ Flow::Flow(const System& system)
   At_.resize(static_cast<std::size_t>(n_ * n_));
   for (Eigen::Index i = 0; i < n_; ++i)
     for (Eigen::Index j = 0; j < n_; ++j) At_[static_cast<std::size_t>(i * n_ + j)] = system.A(i, j);
+  Acm_.resize(static_cast<std::size_t>(n_ * n_));
+  for (Eigen::Index j = 0; j < n_; ++j)
+    for (Eigen::Index i = 0; i < n_; ++i) Acm_[static_cast<std::size_t>(j * n_ + i)] = system.A(i, j);
+  Cw_pairs_.assign(static_cast<std::size_t>(2 * n_), 0.0);
+  for (Eigen::Index w = 0; w < std::min<Eigen::Index>(nw, 2); ++w)
+    for (Eigen::Index j = 0; j < n_; ++j) Cw_pairs_[static_cast<std::size_t>(2 * j + w)] = Cw_(w, j);
   Cw_rows_.resize(static_cast<std::size_t>(nw * n_));
   for (Eigen::Index w = 0; w < nw; ++w)
     for (Eigen::Index j = 0; j < n_; ++j) Cw_rows_[static_cast<std::size_t>(w * n_ + j)] = Cw_(w, j);
@@ -331,6 +348,81 @@ void Flow::expand_fast_n(const std::int8_t* sign) {
   finish_expansion(m);
 }
 
+template <int N, int P>
+void Flow::expand_pairs_n(const std::int8_t* sign) {
+  // expand_fast_n for an even number of states, with two states, two potentials and the two
+  // watched outputs per SSE2/NEON instruction (see simd.hpp). Each lane computes the same
+  // sums in the same order as the scalar kernel (A x and C x accumulate column by column,
+  // which for one row is the scalar loop's order), so the coefficients are the same bits.
+  using simd::V2;
+  static_assert(N % 2 == 0 && (P == 2 || P == 4), "two lanes per register");
+  constexpr int kX = N / 2, kXi = P / 2;
+  const int nw = static_cast<int>(nw_);
+  double* K = K_.data();
+  V2 x[kX], xi[kXi], dr[kXi], neg_mu[kXi];
+  V2 peak_x2 = {0.0, 0.0}, peak_xi2 = {0.0, 0.0};
+  for (int i = 0; i < kX; ++i) {
+    x[i] = simd::load2(K + 2 * i);
+    peak_x2 = simd::max2(peak_x2, simd::abs2(x[i]));
+  }
+  int src[kXi];  // the watched output driving potential pair q (both of its neurons)
+  for (int q = 0; q < kXi; ++q) {
+    xi[q] = simd::load2(K + N + 2 * q);
+    peak_xi2 = simd::max2(peak_xi2, simd::abs2(xi[q]));
+    neg_mu[q] = V2{-mu_[static_cast<std::size_t>(2 * q)], -mu_[static_cast<std::size_t>(2 * q + 1)]};
+    src[q] = src_[static_cast<std::size_t>(2 * q)];
+    const std::int8_t sg = sign[src[q]];
+    dr[q] = V2{sg > 0 ? 1.0 : 0.0, sg < 0 ? -1.0 : 0.0};
+  }
+  double peak_x = simd::hmax(peak_x2), peak_xi = simd::hmax(peak_xi2);
+  V2 y = {Y_(0, 0), nw > 1 ? Y_(0, 1) : 0.0};
+  const double* A = Acm_.data();  // column j of A in A[j * N ...]
+  const double* Cw = Cw_pairs_.data();  // column j of the watched rows in Cw[2 j], [2 j + 1]
+  double* Y = Y_.data();
+  bool x_done = false;
+  int m = 1;
+  for (; m <= kMaxOrder; ++m) {
+    const double hm1 = h_ * kInv.v[m];
+    const V2 hm = simd::splat(hm1);
+    double* cur = K + static_cast<Eigen::Index>(m) * dim_;
+    V2 size_xi2 = {0.0, 0.0};
+    for (int q = 0; q < kXi; ++q) {  // uses y_{m-1}: before the outputs move to order m
+      // -mu xi + dr y: (-mu) xi rounds as -(mu xi), so the bits match the scalar kernel.
+      xi[q] = hm * (neg_mu[q] * xi[q] + dr[q] * simd::splat(y[src[q]]));
+      simd::store2(cur + N + 2 * q, xi[q]);
+      size_xi2 = simd::max2(size_xi2, simd::abs2(xi[q]));
+    }
+    V2 t[kX];
+    for (int i = 0; i < kX; ++i) t[i] = V2{0.0, 0.0};
+    for (int j = 0; j < N; ++j) {
+      const V2 xj = simd::splat(x[j / 2][j % 2]);
+      for (int i = 0; i < kX; ++i) t[i] += simd::load2(A + j * N + 2 * i) * xj;
+    }
+    V2 size_x2 = {0.0, 0.0};
+    V2 yn = {0.0, 0.0};
+    for (int i = 0; i < kX; ++i) {
+      x[i] = hm * t[i];
+      simd::store2(cur + 2 * i, x[i]);
+      size_x2 = simd::max2(size_x2, simd::abs2(x[i]));
+    }
+    for (int j = 0; j < N; ++j) yn += simd::load2(Cw + 2 * j) * simd::splat(x[j / 2][j % 2]);
+    y = yn;
+    Y[m] = y[0];
+    if (nw > 1) Y[(kMaxOrder + 1) + m] = y[1];
+    if (!x_done) {
+      const double size_x = simd::hmax(size_x2);
+      peak_x = std::max(peak_x, size_x);
+      if (size_x <= kNegligible * peak_x) x_done = true;  // min_order is 1 without signals
+    }
+    const double size_xi = simd::hmax(size_xi2);
+    peak_xi = std::max(peak_xi, size_xi);
+    if (x_done && size_xi <= kNegligible * peak_xi) break;
+  }
+  order_x_ = std::min(m, kMaxOrder);
+  x_pending_ = false;
+  finish_expansion(m);
+}
+
 template <int N>
 void Flow::expand_potentials_n(const std::int8_t* sign) {
   const Eigen::Index nxi = 2 * K_pairs_;
@@ -399,12 +491,37 @@ void Flow::finish_expansion(int m) {
 }
 
 void Flow::evaluate(double tau, double* z) const {
+  if (evaluate_ != nullptr) {
+    (this->*evaluate_)(tau, z);
+    return;
+  }
   const double* kp = coeff(order_);
   std::copy(kp, kp + dim_, z);
   for (int m = order_ - 1; m >= 0; --m) {
     const double* km = coeff(m);
     for (Eigen::Index i = 0; i < dim_; ++i) z[i] = z[i] * tau + km[i];
   }
+}
+
+template <int D>
+void Flow::evaluate_n(double tau, double* z) const {
+  // Horner as in evaluate, with z in registers (two components per SSE2/NEON instruction):
+  // through memory, each order would wait on a store and a reload of z.
+  using simd::V2;
+  constexpr int kPairs = D / 2;
+  const V2 t2 = simd::splat(tau);
+  const double* kp = coeff(order_);
+  V2 acc[kPairs > 0 ? kPairs : 1];
+  double last = 0.0;
+  for (int i = 0; i < kPairs; ++i) acc[i] = simd::load2(kp + 2 * i);
+  if (D % 2) last = kp[D - 1];
+  for (int m = order_ - 1; m >= 0; --m) {
+    const double* km = coeff(m);
+    for (int i = 0; i < kPairs; ++i) acc[i] = acc[i] * t2 + simd::load2(km + 2 * i);
+    if (D % 2) last = last * tau + km[D - 1];
+  }
+  for (int i = 0; i < kPairs; ++i) simd::store2(z + 2 * i, acc[i]);
+  if (D % 2) z[D - 1] = last;
 }
 
 void Flow::propagate(double* z, const std::int8_t* sign, double dt) {

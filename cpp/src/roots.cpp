@@ -1,8 +1,9 @@
 #include "neurospike/roots.hpp"
 
+#include "simd.hpp"
+
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <limits>
 
 namespace neurospike {
@@ -24,23 +25,11 @@ struct Orders {
 };
 constexpr Orders kOrder{};
 
-// Two doubles in one SSE2/NEON register (GCC and Clang vector extensions), for the power sums
-// below: lane 0 takes the even orders, lane 1 the odd ones, so each sum has two accumulators
-// and the powers advance by s^2 in both lanes at once. Lane-wise IEEE arithmetic: the results
-// are those of the same sums written with scalars, on any machine.
-typedef double V2 __attribute__((vector_size(16)));
-typedef long long V2i __attribute__((vector_size(16)));
-
-V2 load2(const double* p) {
-  V2 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-
-V2 abs2(V2 x) {
-  const V2i mask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
-  return reinterpret_cast<V2>(reinterpret_cast<V2i>(x) & mask);
-}
+// Power sums in two lanes (see simd.hpp): lane 0 takes the even orders, lane 1 the odd ones,
+// so each sum has two accumulators and the powers advance by s^2 in both lanes at once.
+using simd::V2;
+using simd::abs2;
+using simd::load2;
 
 // p, p' and p'' at s. Power sums, not Horner: Horner's multiply-add per coefficient is one
 // long dependency chain, while here the powers step by s^2 and each sum has an accumulator

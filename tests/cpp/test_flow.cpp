@@ -102,26 +102,28 @@ TEST(Flow, OutputSignFromFirstSignificantDerivative) {
 }
 
 TEST(Flow, FusedSmallSystemKernelMatchesTheGeneralPathBitForBit) {
-  // Signal-free plants of 1 to 4 states with 1 or 2 pairs take a fused kernel; the same plant
-  // with an identically zero disturbance takes the general path. The kernel is meant to do the
-  // very same operations, so every coefficient must agree exactly, not just to rounding.
+  // Signal-free plants of 1 to 4 states with 1 or 2 pairs take a fused kernel (two-lane for an
+  // even number of states); the same plant with an identically zero disturbance takes the
+  // general path. The kernel is meant to do the very same operations, so every coefficient
+  // must agree exactly, not just to rounding. Two pairs may also share one output.
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   int compared = 0;
   for (int n = 1; n <= 4; ++n) {
-    for (int K = 1; K <= 2; ++K) {
+    for (int K = 1; K <= 3; ++K) {  // K = 3: two pairs on output 0
       for (int trial = 0; trial < 5; ++trial) {
+        const int npairs = (K == 3) ? 2 : K;
         System fast;
         fast.A = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return u(rng); });
-        fast.B = Eigen::MatrixXd::NullaryExpr(n, K, [&]() { return u(rng); });
-        fast.C = Eigen::MatrixXd::NullaryExpr(K, n, [&]() { return u(rng); });
-        for (int k = 0; k < K; ++k) {
+        fast.B = Eigen::MatrixXd::NullaryExpr(n, npairs, [&]() { return u(rng); });
+        fast.C = Eigen::MatrixXd::NullaryExpr(npairs, n, [&]() { return u(rng); });
+        for (int k = 0; k < npairs; ++k) {
           NeuronPair p;
           p.alpha[0] = p.alpha[1] = 0.1;
           p.mu[0] = 0.5 + 0.5 * u(rng);
           p.mu[1] = 0.5 + 0.5 * u(rng);
           p.delta[0] = p.delta[1] = 1.0;
-          p.output = k;
+          p.output = (K == 3) ? 0 : k;
           p.input = k;
           fast.pairs.push_back(p);
         }
@@ -132,7 +134,7 @@ TEST(Flow, FusedSmallSystemKernelMatchesTheGeneralPathBitForBit) {
         ASSERT_NO_THROW(fast.validate());
         ASSERT_NO_THROW(general.validate());
         Flow ff(fast), fg(general);
-        const Eigen::Index dim = n + 2 * K;
+        const Eigen::Index dim = n + 2 * npairs;
         ASSERT_EQ(fg.dim(), dim + 1);
         std::vector<double> zf(static_cast<std::size_t>(dim)), zg(static_cast<std::size_t>(dim + 1), 0.0);
         for (Eigen::Index i = 0; i < dim; ++i) {
@@ -152,9 +154,19 @@ TEST(Flow, FusedSmallSystemKernelMatchesTheGeneralPathBitForBit) {
             ASSERT_EQ(ff.coeff(m)[i], fg.coeff(m)[i]) << "n = " << n << ", K = " << K << ", m = " << m;
           for (int w = 0; w < nw; ++w) ASSERT_EQ(ff.output_coeff(w)[m], fg.output_coeff(w)[m]);
         }
+        // evaluate() (register kernels for small dimensions) is Horner's rule, bit for bit.
+        for (double tau : {0.0, 0.37, 1.0}) {
+          std::vector<double> z(static_cast<std::size_t>(dim));
+          ff.evaluate(tau, z.data());
+          for (Eigen::Index i = 0; i < dim; ++i) {
+            double v = ff.coeff(ff.order())[i];
+            for (int m = ff.order() - 1; m >= 0; --m) v = v * tau + ff.coeff(m)[i];
+            ASSERT_EQ(z[static_cast<std::size_t>(i)], v) << "n = " << n << ", tau = " << tau;
+          }
+        }
         ++compared;
       }
     }
   }
-  EXPECT_EQ(compared, 40);
+  EXPECT_EQ(compared, 60);
 }

@@ -83,6 +83,7 @@ class Flow {
   Eigen::VectorXd v0_, v1_;
   double ev0_norm_ = 0.0, ev1_norm_ = 0.0;
   std::vector<double> At_, Cw_rows_;  // row-major copies for the inner loops
+  std::vector<double> Acm_, Cw_pairs_;  // column-major copies for the two-lane kernel
   double piece_start_ = 0.0;
   double normA_ = 0.0, max_step_ = 0.0;
   std::vector<double> row_norm_C_;  // ||C_o||_1 for watched rows
@@ -106,6 +107,11 @@ class Flow {
   void (Flow::*expand_xi_)(const std::int8_t*) = nullptr;
   template <int N, int P>
   void expand_fast_n(const std::int8_t* sign);
+  template <int N, int P>
+  void expand_pairs_n(const std::int8_t* sign);
+  template <int D>
+  void evaluate_n(double tau, double* z) const;
+  void (Flow::*evaluate_)(double, double*) const = nullptr;  // null: the general loop
   void (Flow::*expand_fast_)(const std::int8_t*) = nullptr;  // null: no fast kernel fits
   // Order p = min(m, kMaxOrder) reached: the tail bound and the output enclosure radii.
   void finish_expansion(int m);
