@@ -29,6 +29,41 @@ struct Reciprocals {
 };
 constexpr Reciprocals kInv{};
 
+// sum_j a[j] x[j] for the recurrences. With the length known at compile time (N = 1..4) the
+// products are added as a tree, (a0 x0 + a1 x1) + (a2 x2 + a3 x3): the expansion is bound by
+// the latency of A x from order to order, and a tree halves the additions on that path. Every
+// kernel uses this one order of operations, so they agree bit for bit. N = 0: a plain loop.
+template <int N>
+inline double dot(const double* a, const double* x, Eigen::Index n) {
+  if constexpr (N == 1) {
+    return a[0] * x[0];
+  } else if constexpr (N == 2) {
+    return a[0] * x[0] + a[1] * x[1];
+  } else if constexpr (N == 3) {
+    return (a[0] * x[0] + a[1] * x[1]) + a[2] * x[2];
+  } else if constexpr (N == 4) {
+    return (a[0] * x[0] + a[1] * x[1]) + (a[2] * x[2] + a[3] * x[3]);
+  } else {
+    double s = 0.0;
+    for (Eigen::Index j = 0; j < n; ++j) s += a[j] * x[j];
+    return s;
+  }
+}
+
+// Two rows of dot<N> at once: lane l of the result is sum_j col_j[l] x_j, col_j at
+// c + j * stride, each x_j given in both lanes.
+template <int N>
+inline simd::V2 dot2(const double* c, int stride, const simd::V2* xs) {
+  using simd::load2;
+  auto col = [&](int j) { return load2(c + j * stride) * xs[j]; };
+  if constexpr (N == 2) {
+    return col(0) + col(1);
+  } else {
+    static_assert(N == 4, "two-lane kernels have 2 or 4 states");
+    return (col(0) + col(1)) + (col(2) + col(3));
+  }
+}
+
 double inf_norm(const double* v, Eigen::Index n) {
   double s = 0.0;
   for (Eigen::Index i = 0; i < n; ++i) s = std::max(s, std::abs(v[i]));
@@ -182,8 +217,7 @@ double Flow::extend_x_n(int m) {
   if (signals_ && m <= 2) {
     const double c_prev = prev[dim_ - 1];
     for (Eigen::Index i = 0; i < n; ++i) {
-      double s = 0.0;
-      for (Eigen::Index j = 0; j < n; ++j) s += At[i * n + j] * prev[j];
+      double s = dot<N>(At + i * n, prev, n);
       s += (m == 1) ? ev0_[i] + ev1_[i] * c_prev : ev1_[i] * c_prev;
       cur[i] = hm * s;
       size = std::max(size, std::abs(cur[i]));
@@ -191,8 +225,7 @@ double Flow::extend_x_n(int m) {
     extra_mag = (m == 1) ? ev0_norm_ + ev1_norm_ * std::abs(c_prev) : ev1_norm_ * std::abs(c_prev);
   } else {
     for (Eigen::Index i = 0; i < n; ++i) {
-      double s = 0.0;
-      for (Eigen::Index j = 0; j < n; ++j) s += At[i * n + j] * prev[j];
+      const double s = dot<N>(At + i * n, prev, n);
       cur[i] = hm * s;
       size = std::max(size, std::abs(cur[i]));
     }
@@ -204,8 +237,7 @@ double Flow::extend_x_n(int m) {
   const double* Cw = Cw_rows_.data();
   double* Ym = Y_.data() + m;  // Y_ is (kMaxOrder + 1) x nw, column-major
   for (Eigen::Index w = 0; w < nw; ++w) {
-    double y = 0.0;
-    for (Eigen::Index j = 0; j < n; ++j) y += Cw[w * n + j] * cur[j];
+    double y = dot<N>(Cw + w * n, cur, n);
     if (signals_ && m == 1) y += w1_[watched_[static_cast<std::size_t>(w)]] * h_;
     Ym[w * (kMaxOrder + 1)] = y;
   }
@@ -320,9 +352,7 @@ void Flow::expand_fast_n(const std::int8_t* sign) {
     }
     double t[N];
     for (int i = 0; i < N; ++i) {
-      double acc = 0.0;
-      for (int j = 0; j < N; ++j) acc += A[i * N + j] * x[j];
-      t[i] = acc;
+      t[i] = dot<N>(A + i * N, x, N);
     }
     double size_x = 0.0;
     for (int i = 0; i < N; ++i) {
@@ -331,10 +361,8 @@ void Flow::expand_fast_n(const std::int8_t* sign) {
       size_x = std::max(size_x, std::abs(x[i]));
     }
     for (int w = 0; w < nw; ++w) {
-      double acc = 0.0;
-      for (int j = 0; j < N; ++j) acc += Cw[w * N + j] * x[j];
-      y[w] = acc;
-      Y[w * (kMaxOrder + 1) + m] = acc;
+      y[w] = dot<N>(Cw + w * N, x, N);
+      Y[w * (kMaxOrder + 1) + m] = y[w];
     }
     if (!x_done) {
       peak_x = std::max(peak_x, size_x);
@@ -352,8 +380,7 @@ template <int N, int P>
 void Flow::expand_pairs_n(const std::int8_t* sign) {
   // expand_fast_n for an even number of states, with two states, two potentials and the two
   // watched outputs per SSE2/NEON instruction (see simd.hpp). Each lane computes the same
-  // sums in the same order as the scalar kernel (A x and C x accumulate column by column,
-  // which for one row is the scalar loop's order), so the coefficients are the same bits.
+  // sums in the same order as the scalar kernel, so the coefficients are the same bits.
   using simd::V2;
   static_assert(N % 2 == 0 && (P == 2 || P == 4), "two lanes per register");
   constexpr int kX = N / 2, kXi = P / 2;
@@ -392,21 +419,19 @@ void Flow::expand_pairs_n(const std::int8_t* sign) {
       simd::store2(cur + N + 2 * q, xi[q]);
       size_xi2 = simd::max2(size_xi2, simd::abs2(xi[q]));
     }
+    // A x and C x column by column, in the tree order of dot<N> in each lane.
+    V2 xs[N];
+    for (int j = 0; j < N; ++j) xs[j] = simd::splat(x[j / 2][j % 2]);
     V2 t[kX];
-    for (int i = 0; i < kX; ++i) t[i] = V2{0.0, 0.0};
-    for (int j = 0; j < N; ++j) {
-      const V2 xj = simd::splat(x[j / 2][j % 2]);
-      for (int i = 0; i < kX; ++i) t[i] += simd::load2(A + j * N + 2 * i) * xj;
-    }
+    for (int i = 0; i < kX; ++i) t[i] = dot2<N>(A + 2 * i, N, xs);
     V2 size_x2 = {0.0, 0.0};
-    V2 yn = {0.0, 0.0};
     for (int i = 0; i < kX; ++i) {
       x[i] = hm * t[i];
       simd::store2(cur + 2 * i, x[i]);
       size_x2 = simd::max2(size_x2, simd::abs2(x[i]));
     }
-    for (int j = 0; j < N; ++j) yn += simd::load2(Cw + 2 * j) * simd::splat(x[j / 2][j % 2]);
-    y = yn;
+    for (int j = 0; j < N; ++j) xs[j] = simd::splat(x[j / 2][j % 2]);
+    y = dot2<N>(Cw, 2, xs);
     Y[m] = y[0];
     if (nw > 1) Y[(kMaxOrder + 1) + m] = y[1];
     if (!x_done) {

@@ -28,7 +28,14 @@ inline V2 abs2(V2 x) {
 }
 
 // Lane-wise std::max(a, b): b where a < b, else a (so a NaN in b is dropped, as std::max does).
-inline V2 max2(V2 a, V2 b) { return a < b ? b : a; }
+// SSE2's maxpd(b, a) is exactly that; the generic form compiles to a compare and a blend.
+inline V2 max2(V2 a, V2 b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_maxpd(b, a);
+#else
+  return a < b ? b : a;
+#endif
+}
 
 inline double hmax(V2 a) { return a[0] < a[1] ? a[1] : a[0]; }
 
