@@ -141,6 +141,9 @@ Flow::Flow(const System& system)
   Cw_pairs_.assign(static_cast<std::size_t>(2 * n_), 0.0);
   for (Eigen::Index w = 0; w < std::min<Eigen::Index>(nw, 2); ++w)
     for (Eigen::Index j = 0; j < n_; ++j) Cw_pairs_[static_cast<std::size_t>(2 * j + w)] = Cw_(w, j);
+  C_rows_.resize(static_cast<std::size_t>(system.C.rows() * n_));
+  for (Eigen::Index o = 0; o < system.C.rows(); ++o)
+    for (Eigen::Index j = 0; j < n_; ++j) C_rows_[static_cast<std::size_t>(o * n_ + j)] = system.C(o, j);
   Cw_rows_.resize(static_cast<std::size_t>(nw * n_));
   for (Eigen::Index w = 0; w < nw; ++w)
     for (Eigen::Index j = 0; j < n_; ++j) Cw_rows_[static_cast<std::size_t>(w * n_ + j)] = Cw_(w, j);
@@ -561,9 +564,10 @@ void Flow::propagate(double* z, const std::int8_t* sign, double dt) {
 
 void Flow::outputs(const double* z, double* y) const {
   const Eigen::Index p = sys_->C.rows();
+  const double* C = C_rows_.data();
   for (Eigen::Index o = 0; o < p; ++o) {
     double s = 0.0;
-    for (Eigen::Index j = 0; j < n_; ++j) s += sys_->C(o, j) * z[j];
+    for (Eigen::Index j = 0; j < n_; ++j) s += C[o * n_ + j] * z[j];
     if (signals_) s += w0_[o] + w1_[o] * z[dim_ - 1];
     y[o] = s;
   }

@@ -89,6 +89,19 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   must_fire_.assign(static_cast<std::size_t>(2 * K), 0);
   cand_.assign(static_cast<std::size_t>(2 * K), std::numeric_limits<double>::infinity());
   metrics_.window_start = window_start;
+  if (opt_.record) {
+    // Room for a typical short run up front: growing eight logs from empty by doubling costs
+    // about as much as recording itself on a run of a few hundred spikes.
+    const std::size_t r = 256, d = static_cast<std::size_t>(flow_.dim());
+    spikes_.time.reserve(r);
+    spikes_.pair.reserve(r);
+    spikes_.neuron.reserve(r);
+    spikes_.jump.reserve(r);
+    spikes_.z_before.reserve(r * d);
+    segments_.time.reserve(r);
+    segments_.z.reserve(r * d);
+    segments_.sign.reserve(r * flow_.watched().size());
+  }
   flow_.set_piece(0.0);
   update_next_break();
   // Steps are at most 1 / ||M||_inf long; refuse horizons that would need more steps than
@@ -339,9 +352,13 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
       const int deg = p - k0;
       if (deg < 1) continue;  // a non-zero constant: no switch
       // Divide out the zero of order k0 at the start (a switch or a touch just handled).
-      for (int m = 0; m <= deg; ++m) coeffs[m] = s * y[m + k0];
+      const double* poly = y + k0;
+      if (s < 0) {
+        for (int m = 0; m <= deg; ++m) coeffs[m] = -poly[m];
+        poly = coeffs;
+      }
       double root;
-      if (first_nonpositive(coeffs, deg, flow_.output_radius(w), best, root) && root < best) {
+      if (first_nonpositive(poly, deg, flow_.output_radius(w), best, root) && root < best) {
         best = root;
         event = true;
       }
@@ -378,7 +395,12 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
                                  std::to_string(t_hi_) + " (please report this plant)");
     }
     note_state_for_metrics();
-    if (!check_state()) return term_;
+    // z is finite (checked above); only the bound remains.
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (std::abs(z_[i]) > opt_.state_bound) {
+        term_ = Termination::StateBound;
+        return term_;
+      }
   }
 }
 

@@ -82,7 +82,7 @@ class Flow {
   Eigen::VectorXd ev0_, ev1_, w0_, w1_;  // E v0, E v1 (n); w0, w1 (all outputs)
   Eigen::VectorXd v0_, v1_;
   double ev0_norm_ = 0.0, ev1_norm_ = 0.0;
-  std::vector<double> At_, Cw_rows_;  // row-major copies for the inner loops
+  std::vector<double> At_, Cw_rows_, C_rows_;  // row-major copies for the inner loops
   std::vector<double> Acm_, Cw_pairs_;  // column-major copies for the two-lane kernel
   double piece_start_ = 0.0;
   double normA_ = 0.0, max_step_ = 0.0;
