@@ -53,6 +53,25 @@ py::dict take_spikes(Simulator& sim) {
   return d;
 }
 
+// Read-only in place (NumPy's own flag): the results are the engine's record, and calling
+// setflags from Python costs more per array than creating it.
+template <typename A>
+A read_only(A a) {
+  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
+
+// The spike log as a tuple (time, pair, neuron, jump, z_before) of read-only arrays, for run():
+// one short run's results cross into Python several times faster as a tuple than as a dict.
+py::tuple take_spike_arrays(Simulator& sim) {
+  SpikeLog& log = sim.spikes();
+  py::tuple t = py::make_tuple(read_only(to_array(log.time)), read_only(to_int64(log.pair)),
+                               read_only(to_int64(log.neuron)), read_only(to_array(log.jump)),
+                               to_matrix(log.z_before, static_cast<py::ssize_t>(sim.flow().dim())));
+  log.clear();
+  return t;
+}
+
 py::dict take_segments(Simulator& sim) {
   SegmentLog& log = sim.segments();
   py::dict d;
@@ -167,8 +186,8 @@ with signals) is the time since the current signal piece began.
         Simulator sim(system, initial_state, initial_potentials,
                       make_options(t_final, max_jumps, state_bound, record), window_start);
         const Termination term = advance_released(sim, t_final);
-        return py::make_tuple(term, sim.time(), sim.state(), sim.potentials(), metrics_dict(sim),
-                              take_spikes(sim),
+        return py::make_tuple(static_cast<int>(term), sim.time(), sim.state(), sim.potentials(),
+                              metrics_dict(sim), take_spike_arrays(sim),
                               record ? py::object(take_segments(sim)) : py::object(py::none()));
       },
       py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
@@ -176,9 +195,10 @@ with signals) is the time since the current signal piece began.
       py::arg("state_bound") = std::numeric_limits<double>::infinity(), py::arg("record") = true,
       py::arg("window_start") = 0.0,
       "A whole run in one call, for short runs where crossing into Python costs as much as the "
-      "run: Simulator(...).advance_to(t_final) and everything it kept, as a dict (termination, "
-      "time, state, potentials, metrics, spikes, segments (None without record)). Releases the "
-      "GIL; Ctrl-C stops with INTERRUPTED.");
+      "run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination "
+      "as an int code of Termination, time, state, potentials, metrics dict, spikes as a tuple "
+      "(time, pair, neuron, jump, z_before) of read-only arrays, segments dict or None without "
+      "record). Releases the GIL; Ctrl-C stops with INTERRUPTED.");
 
   m.def(
       "sample_arc",

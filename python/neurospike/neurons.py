@@ -87,6 +87,11 @@ class NeuronPair:
             if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 0:
                 raise ValueError(f"{name} must be a non-negative integer index, got {v!r}")
             object.__setattr__(self, name, int(v))
+        # Pairs key the cache of engine systems on every run: hash the fields once.
+        object.__setattr__(self, "_hash", hash((self.alpha, self.mu, self.delta, self.output, self.input)))
+
+    def __hash__(self) -> int:
+        return self._hash
 
     @property
     def symmetric(self) -> bool:

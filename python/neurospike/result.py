@@ -46,6 +46,15 @@ class SpikeTrain:
         self._B, self._alpha, self._inputs, self._n = B, alpha, inputs, nstates
         self._cache = {}
 
+    @classmethod
+    def _from_engine(cls, time, pair, neuron, jump, z_before, *, B, alpha, inputs, nstates) -> "SpikeTrain":
+        # neurospike_cpp.run's arrays are already read-only with int64 indices.
+        obj = object.__new__(cls)
+        obj.time, obj.pair, obj.neuron, obj.jump, obj._z = time, pair, neuron, jump, z_before
+        obj._B, obj._alpha, obj._inputs, obj._n = B, alpha, inputs, nstates
+        obj._cache = {}
+        return obj
+
     def __len__(self) -> int:
         return int(self.time.size)
 

@@ -13,9 +13,14 @@ from .neurons import NeuronPair
 from .plant import Plant, as_plant
 from .result import SimulationResult, SpikeTrain
 from .signals import PiecewiseLinear
+import neurospike_cpp as _cpp
 from neurospike_cpp import Termination
 
 __all__ = ["Simulator", "simulate", "build_system"]
+
+# Termination by its int code, as neurospike_cpp.run returns it: a tuple lookup instead of the
+# enum's call.
+_TERMINATIONS = tuple(sorted(Termination, key=lambda t: t.value))
 
 
 def _pairs(pairs) -> tuple[NeuronPair, ...]:
@@ -35,8 +40,9 @@ def _pairs(pairs) -> tuple[NeuronPair, ...]:
 
 def _vector(value, n: int, name: str) -> np.ndarray:
     if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
-        # The common case, checked without the general conversion's copies.
-        if not np.isfinite(value).all():
+        # The common case, checked without the general conversion's copies (and, for the
+        # short vectors of a state, without a ufunc and a reduction: a quarter of the cost).
+        if not (all(map(math.isfinite, value.tolist())) if n <= 16 else np.isfinite(value).all()):
             raise ValueError(f"{name}[{int(np.argmax(~np.isfinite(value)))}] is not finite")
         return value.copy()
     try:
@@ -280,12 +286,17 @@ def _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jump
     return run
 
 
-def _result(run: _Run, termination, t_end: float, state, potentials, metrics: dict, sp: dict,
+def _result(run: _Run, termination, t_end: float, state, potentials, metrics: dict, sp,
             seg: dict | None) -> SimulationResult:
+    if type(sp) is tuple:  # from neurospike_cpp.run: read-only arrays, int64 indices
+        spikes = SpikeTrain._from_engine(*sp, B=run.plant.B, alpha=run.alpha, inputs=run.inputs,
+                                         nstates=run.plant.nstates)
+        termination = _TERMINATIONS[termination]
+    else:
+        spikes = SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=run.plant.B,
+                            alpha=run.alpha, inputs=run.inputs, nstates=run.plant.nstates)
     return SimulationResult._make(
-        plant=run.plant, pairs=run.pairs,
-        spikes=SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=run.plant.B,
-                          alpha=run.alpha, inputs=run.inputs, nstates=run.plant.nstates),
+        plant=run.plant, pairs=run.pairs, spikes=spikes,
         termination=termination, t_final=run.t_final, t_end=t_end,
         initial_state=run.x0, final_state=state, initial_potentials=run.xi0, final_potentials=potentials,
         metrics=metrics, disturbance=run.disturbance, noise=run.noise, disturbance_matrix=run.E,
@@ -378,11 +389,9 @@ def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
     if chunks == 1 and not progress and recording is None:
         # One engine call for the whole run: on short runs each crossing into the engine
         # costs about as much as a hundred spikes.
-        import neurospike_cpp as cpp
-
         run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
                         disturbance, disturbance_matrix, noise, record_events, window_start)
-        out = cpp.run(run.system, run.x0, run.xi0, run.t_final, run.max_jumps, run.state_bound, run.record,
+        out = _cpp.run(run.system, run.x0, run.xi0, run.t_final, run.max_jumps, run.state_bound, run.record,
                       run.window_start)  # positional: keyword matching costs a microsecond here
         return _result(run, *out)
     sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
