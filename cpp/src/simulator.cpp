@@ -15,6 +15,17 @@ namespace {
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr long long kInterruptEvery = 4096;
 
+// True when c0 + c1 s + ... (c_m for m >= 2 summing to `rest` in magnitude) is provably above
+// the enclosure r on [0, T], T <= 1: first_nonpositive's first test, here on sums the caller
+// forms anyway while gathering the coefficients. Most searches of a step end with this
+// test, and the call would cost more than the test itself.
+inline bool clearly_positive(double c0, double c1, double rest, double T, double r) {
+  const double T2 = T * T;  // sum_{m>=2} |c_m| T^m <= T^2 rest for T <= 1
+  const double lower = c0 + std::min(0.0, c1 * T) - T2 * rest;
+  const double mag = std::abs(c0) + std::abs(c1) * T + T2 * rest;
+  return lower > r + 8.0 * kEps * mag;
+}
+
 }  // namespace
 
 const char* to_string(Termination t) {
@@ -325,18 +336,21 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
         if (!((l == 0 && s > 0) || (l == 1 && s < 0))) continue;  // leaking only: cannot rise
         const Eigen::Index i = n + 2 * k + l;
         coeffs[0] = pr.delta[l] - flow_.coeff(0)[i];
-        double mag = pr.delta[l] + std::abs(flow_.coeff(0)[i]);
-        for (int m = 1; m <= p; ++m) {
+        coeffs[1] = -flow_.coeff(1)[i];
+        double rest = 0.0;
+        for (int m = 2; m <= p; ++m) {
           coeffs[m] = -flow_.coeff(m)[i];
-          mag += std::abs(coeffs[m]);
+          rest += std::abs(coeffs[m]);
         }
         // The rule is that a potential reaching its threshold within rounding fires. The
         // computed potential carries rounding of the magnitudes summed to form it; at a
         // tangential touch those cancel, so the search's own allowance (relative to the
         // shifted coefficients, which vanish there) would leave the outcome to the last ulp.
+        const double mag = pr.delta[l] + std::abs(flow_.coeff(0)[i]) + std::abs(coeffs[1]) + rest;
         const double radius = flow_.tail() + 16.0 * kEps * mag;
         double root;
         const double T = std::min(1.0, best + tol(best));
+        if (clearly_positive(coeffs[0], coeffs[1], rest, T, radius)) continue;
         if (first_nonpositive(coeffs, p, radius, T, root)) {
           cand_[fi] = root;
           if (root < best) best = root;
@@ -353,6 +367,9 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
       if (deg < 1) continue;  // a non-zero constant: no switch
       // Divide out the zero of order k0 at the start (a switch or a touch just handled).
       const double* poly = y + k0;
+      double rest = 0.0;
+      for (int m = 2; m <= deg; ++m) rest += std::abs(poly[m]);
+      if (clearly_positive(s * poly[0], s * poly[1], rest, best, flow_.output_radius(w))) continue;
       if (s < 0) {
         for (int m = 0; m <= deg; ++m) coeffs[m] = -poly[m];
         poly = coeffs;
