@@ -268,11 +268,32 @@ void Flow::expand_outputs(const double* z, double h) {
   bool decided = true;
   for (Eigen::Index w = 0; w < nw; ++w) {
     const double c = Y_(0, w);
+    const std::size_t wi = static_cast<std::size_t>(w);
     if (std::abs(c) > output_noise(static_cast<int>(w), 0)) {
-      sign_[static_cast<std::size_t>(w)] = c > 0 ? 1 : -1;
-      zero_order_[static_cast<std::size_t>(w)] = 0;
+      sign_[wi] = c > 0 ? 1 : -1;
+      zero_order_[wi] = 0;
     } else {
+      sign_[wi] = 0;
+      zero_order_[wi] = -1;
       decided = false;
+    }
+  }
+  if (!decided) {
+    // An output that vanishes at the start (a sign switch just handled) is almost always
+    // decided by its slope: one order settles it, and the fused loop can still run (it
+    // recomputes order 1 with the same operations). Otherwise, the full x expansion below.
+    (this->*extend_)(1);
+    decided = true;
+    for (Eigen::Index w = 0; w < nw; ++w) {
+      const std::size_t wi = static_cast<std::size_t>(w);
+      if (zero_order_[wi] == 0) continue;
+      const double c = Y_(1, w);
+      if (std::abs(c) > output_noise(static_cast<int>(w), 1)) {
+        sign_[wi] = c > 0 ? 1 : -1;
+        zero_order_[wi] = 1;
+      } else {
+        decided = false;
+      }
     }
   }
   if (decided) {
@@ -409,6 +430,8 @@ void Flow::expand_pairs_n(const std::int8_t* sign) {
   const double* A = Acm_.data();  // column j of A in A[j * N ...]
   const double* Cw = Cw_pairs_.data();  // column j of the watched rows in Cw[2 j], [2 j + 1]
   double* Y = Y_.data();
+  V2 xs[N];  // x_j in both lanes: splatted once per order, for C x_m and then A x_m
+  for (int j = 0; j < N; ++j) xs[j] = simd::splat(x[j / 2][j % 2]);
   bool x_done = false;
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
@@ -423,8 +446,6 @@ void Flow::expand_pairs_n(const std::int8_t* sign) {
       size_xi2 = simd::max2(size_xi2, simd::abs2(xi[q]));
     }
     // A x and C x column by column, in the tree order of dot<N> in each lane.
-    V2 xs[N];
-    for (int j = 0; j < N; ++j) xs[j] = simd::splat(x[j / 2][j % 2]);
     V2 t[kX];
     for (int i = 0; i < kX; ++i) t[i] = dot2<N>(A + 2 * i, N, xs);
     V2 size_x2 = {0.0, 0.0};
