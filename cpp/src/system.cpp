@@ -95,23 +95,23 @@ void System::validate() const {
   if (pairs.empty()) fail("at least one neuron pair is required");
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const NeuronPair& p = pairs[k];
-    std::ostringstream where;
-    where << "pair " << k << ": ";
+    // Messages are composed only on failure: a Simulator validates its System on every run,
+    // and formatting them up front cost more than a short run.
+    const auto where = [k]() { return "pair " + std::to_string(k) + ": "; };
     for (int l = 0; l < 2; ++l) {
-      std::ostringstream s;
-      s << where.str() << "neuron " << l + 1 << " ";
+      const auto who = [&]() { return where() + "neuron " + std::to_string(l + 1) + " "; };
       if (!(std::isfinite(p.alpha[l]) && p.alpha[l] > 0))
-        fail(s.str() + "alpha must be finite and > 0, got " + std::to_string(p.alpha[l]));
+        fail(who() + "alpha must be finite and > 0, got " + std::to_string(p.alpha[l]));
       if (!(std::isfinite(p.mu[l]) && p.mu[l] >= 0))
-        fail(s.str() + "mu must be finite and >= 0, got " + std::to_string(p.mu[l]));
+        fail(who() + "mu must be finite and >= 0, got " + std::to_string(p.mu[l]));
       if (!(std::isfinite(p.delta[l]) && p.delta[l] > 0))
-        fail(s.str() + "delta must be finite and > 0, got " + std::to_string(p.delta[l]));
+        fail(who() + "delta must be finite and > 0, got " + std::to_string(p.delta[l]));
     }
     if (p.output < 0 || p.output >= C.rows())
-      fail(where.str() + "output " + std::to_string(p.output) + " is out of range for " +
+      fail(where() + "output " + std::to_string(p.output) + " is out of range for " +
            std::to_string(C.rows()) + " outputs");
     if (p.input < 0 || p.input >= B.cols())
-      fail(where.str() + "input " + std::to_string(p.input) + " is out of range for " +
+      fail(where() + "input " + std::to_string(p.input) + " is out of range for " +
            std::to_string(B.cols()) + " inputs");
   }
   if (!disturbance.empty()) {
