@@ -18,6 +18,9 @@ using namespace neurospike;
 
 namespace {
 
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 template <typename T>
 py::array_t<T> to_array(const std::vector<T>& v) {
   py::array_t<T> a(static_cast<py::ssize_t>(v.size()));
@@ -180,14 +183,30 @@ with signals) is the time since the current signal piece began.
 
   m.def(
       "run",
-      [](const System& system, const Eigen::VectorXd& initial_state,
-         const Eigen::MatrixXd& initial_potentials, double t_final, long long max_jumps,
-         double state_bound, bool record, double window_start) {
-        Simulator sim(system, initial_state, initial_potentials,
-                      make_options(t_final, max_jumps, state_bound, record), window_start);
+      [](const System& system, const DoubleArray& initial_state, const DoubleArray& initial_potentials,
+         double t_final, long long max_jumps, double state_bound, bool record, double window_start) {
+        // Arrays in and out by hand rather than through the Eigen casters, which wrap and
+        // copy every argument and result through temporary NumPy arrays: on a short run
+        // that was a third of the call.
+        if (initial_state.ndim() != 1)
+          throw std::invalid_argument("initial_state must be a vector, got " +
+                                      std::to_string(initial_state.ndim()) + " dimensions");
+        if (initial_potentials.ndim() != 2)
+          throw std::invalid_argument("initial_potentials must have shape (K, 2), got " +
+                                      std::to_string(initial_potentials.ndim()) + " dimensions");
+        const Eigen::VectorXd x0 = Eigen::Map<const Eigen::VectorXd>(initial_state.data(), initial_state.shape(0));
+        const Eigen::MatrixXd xi0 = Eigen::Map<const RowMajor>(
+            initial_potentials.data(), initial_potentials.shape(0), initial_potentials.shape(1));
+        Simulator sim(system, x0, xi0, make_options(t_final, max_jumps, state_bound, record), window_start);
         const Termination term = advance_released(sim, t_final);
-        return py::make_tuple(static_cast<int>(term), sim.time(), sim.state(), sim.potentials(),
-                              metrics_dict(sim), take_spike_arrays(sim),
+        const Eigen::VectorXd& z = sim.augmented_state();
+        const py::ssize_t n = system.nstates(), K = system.npairs();
+        py::array_t<double> state(n), potentials({K, static_cast<py::ssize_t>(2)});
+        std::memcpy(state.mutable_data(), z.data(), static_cast<std::size_t>(n) * sizeof(double));
+        // z holds the potentials pair-major, neuron 1 then 2: the (K, 2) C-order layout.
+        std::memcpy(potentials.mutable_data(), z.data() + n, static_cast<std::size_t>(2 * K) * sizeof(double));
+        return py::make_tuple(static_cast<int>(term), sim.time(), state, potentials, metrics_dict(sim),
+                              take_spike_arrays(sim),
                               record ? py::object(take_segments(sim)) : py::object(py::none()));
       },
       py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
