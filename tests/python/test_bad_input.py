@@ -364,6 +364,19 @@ def batch(systems=None, x0=None, **k):
     d = dict(t_final=[1.0] * R, max_jumps=10, state_bound=1e9, window_start=[0.0] * R); d.update(k)
     return cpp.run_batch(systems, x0, **d)
 
+def one(**k):  # neurospike_cpp.run, the one-call path of simulate()
+    d = dict(system=good, initial_state=[1.0], initial_potentials=[[0.0, 0.0]], t_final=1.0, max_jumps=10,
+             state_bound=1e9, record=True, window_start=0.0)
+    d.update(k)
+    return cpp.run(*d.values())
+
+def fortran_potentials_read_as_given():
+    # (K, 2) potentials in Fortran order: neuron 2's potential 0.2 is at its threshold's double
+    # and must fire at t = 0, neuron 1's (0.0) must not.
+    out = one(initial_potentials=np.asfortranarray([[0.0, 0.2]]))
+    t, pair, neuron = out[5][:3]
+    assert t[0] == 0.0 and neuron[0] == 2, (t[:2], neuron[:2])
+
 def run_error(**k):  # a run that could not be made: recorded, not raised
     r = batch(**k)
     assert r["error"][0], r
@@ -450,7 +463,18 @@ CASES = {
     "run_batch run state_bound NaN": lambda: run_error(state_bound=math.nan),
     "run_batch run x0 NaN": lambda: run_error(x0=np.full((1, 1), math.nan)),
     "run_batch run xi0 negative": lambda: run_error(initial_potentials=-np.ones((1, 1, 2))),
+    "run x0 length": lambda: one(initial_state=[1.0, 2.0]),
+    "run x0 2-D": lambda: one(initial_state=[[1.0]]),
+    "run x0 NaN": lambda: one(initial_state=[math.nan]),
+    "run x0 string": lambda: one(initial_state="a"),
+    "run xi0 1-D": lambda: one(initial_potentials=[0.0, 0.0]),
+    "run xi0 shape": lambda: one(initial_potentials=[[0.0, 0.0, 0.0]]),
+    "run xi0 negative": lambda: one(initial_potentials=[[-1.0, 0.0]]),
+    "run t_final 0": lambda: one(t_final=0.0),
+    "run system None": lambda: one(system=None),
     # accepted edge cases: must work (no exception)
+    "ok run integer arrays": lambda: one(initial_state=np.array([1]), initial_potentials=np.zeros((1, 2), int)),
+    "ok run Fortran-order potentials": fortran_potentials_read_as_given,
     "ok System huge entries": lambda: S(A=[[1e300]], B=[[1e-300]]),
     "ok Simulator advance_to negative": lambda: sim().advance_to(-1.0),
     "ok Simulator advance_to inf": lambda: sim().advance_to(math.inf),
@@ -510,8 +534,11 @@ CPP_EXPECTED = {
     "run_batch systems not a list": "TypeError", "run_batch run t_final NaN": "ValueError",
     "run_batch run max_jumps negative": "ValueError", "run_batch run state_bound NaN": "ValueError",
     "run_batch run x0 NaN": "ValueError", "run_batch run xi0 negative": "ValueError",
+    "run x0 length": "ValueError", "run x0 2-D": "ValueError", "run x0 NaN": "ValueError",
+    "run x0 string": "TypeError", "run xi0 1-D": "ValueError", "run xi0 shape": "ValueError",
+    "run xi0 negative": "ValueError", "run t_final 0": "ValueError", "run system None": "TypeError",
 }
-CPP_OK = ["ok System huge entries", "ok Simulator advance_to negative", "ok Simulator advance_to inf",
+CPP_OK = ["ok run integer arrays", "ok run Fortran-order potentials", "ok System huge entries", "ok Simulator advance_to negative", "ok Simulator advance_to inf",
           "ok Simulator advance after the end", "ok sample_arc NaN state", "ok sample_arc huge state",
           "ok sample_arc odd sign codes", "ok sample_arc unsorted segments", "ok run_batch empty",
           "ok run_batch workers negative", "ok run_batch workers huge"]
