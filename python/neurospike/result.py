@@ -47,7 +47,7 @@ class SpikeTrain:
         self._cache = {}
 
     @classmethod
-    def _from_engine(cls, time, pair, neuron, jump, z_before, *, B, alpha, inputs, nstates) -> "SpikeTrain":
+    def _from_engine(cls, time, pair, neuron, jump, z_before, B, alpha, inputs, nstates) -> "SpikeTrain":
         # neurospike_cpp.run's arrays are already read-only with int64 indices.
         obj = object.__new__(cls)
         obj.time, obj.pair, obj.neuron, obj.jump, obj._z = time, pair, neuron, jump, z_before
@@ -215,11 +215,12 @@ class SimulationResult:
     _segments: dict | None = field(default=None, repr=False)
 
     @classmethod
-    def _make(cls, **fields) -> "SimulationResult":
-        # The engine's own results, already checked: filling __dict__ directly skips the frozen
-        # dataclass's per-field object.__setattr__ calls, a visible share of a short run.
+    def _make(cls, fields: dict) -> "SimulationResult":
+        # The engine's own results, already checked: installing the field dict directly skips
+        # the frozen dataclass's per-field object.__setattr__ calls, a visible share of a short
+        # run. `fields` must name every field.
         obj = object.__new__(cls)
-        obj.__dict__.update(fields)
+        object.__setattr__(obj, "__dict__", fields)
         return obj
 
     @property

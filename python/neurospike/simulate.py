@@ -288,19 +288,19 @@ def _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jump
 
 def _result(run: _Run, termination, t_end: float, state, potentials, metrics: dict, sp,
             seg: dict | None) -> SimulationResult:
+    plant = run.plant
     if type(sp) is tuple:  # from neurospike_cpp.run: read-only arrays, int64 indices
-        spikes = SpikeTrain._from_engine(*sp, B=run.plant.B, alpha=run.alpha, inputs=run.inputs,
-                                         nstates=run.plant.nstates)
+        spikes = SpikeTrain._from_engine(*sp, plant.B, run.alpha, run.inputs, plant.nstates)
         termination = _TERMINATIONS[termination]
     else:
-        spikes = SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=run.plant.B,
-                            alpha=run.alpha, inputs=run.inputs, nstates=run.plant.nstates)
-    return SimulationResult._make(
-        plant=run.plant, pairs=run.pairs, spikes=spikes,
-        termination=termination, t_final=run.t_final, t_end=t_end,
-        initial_state=run.x0, final_state=state, initial_potentials=run.xi0, final_potentials=potentials,
-        metrics=metrics, disturbance=run.disturbance, noise=run.noise, disturbance_matrix=run.E,
-        _system=run.system, _segments=seg)
+        spikes = SpikeTrain(sp["time"], sp["pair"], sp["neuron"], sp["jump"], sp["z_before"], B=plant.B,
+                            alpha=run.alpha, inputs=run.inputs, nstates=plant.nstates)
+    return SimulationResult._make({
+        "plant": plant, "pairs": run.pairs, "spikes": spikes, "termination": termination,
+        "t_final": run.t_final, "t_end": t_end, "initial_state": run.x0, "final_state": state,
+        "initial_potentials": run.xi0, "final_potentials": potentials, "metrics": metrics,
+        "disturbance": run.disturbance, "noise": run.noise, "disturbance_matrix": run.E,
+        "_system": run.system, "_segments": seg})
 
 
 def simulate(plant, pairs, t_final, initial_state, *, initial_potentials=None,
