@@ -522,18 +522,21 @@ void Flow::finish_expansion(int m) {
   order_ = std::min(m, kMaxOrder);
   // Rigorous tail: ||K_{p+1} + K_{p+2} + ...|| <= ||K_p|| theta / (p + 1 - theta).
   // A sum, not a max, so that a NaN or inf anywhere in K_p reaches tail_ (see finite()).
-  double kp = 0.0;
-  const double* last = coeff(order_);
-  for (Eigen::Index i = 0; i < dim_; ++i) kp += std::abs(last[i]);
-  tail_ = kp * theta_ / (order_ + 1 - theta_);
-  if (order_ == kMaxOrder) tail_ += kp;  // did not converge to negligible: keep the last term as slack
   // Outputs see only x (and the signal clock, whose series is exact), and the x block's own
   // series obeys the same ratio bound, so their enclosure uses the x part of K_p alone: a tiny
   // output must not inherit the tail of large potentials next to it.
+  const double* last = coeff(order_);
   double kx = 0.0;
   for (Eigen::Index i = 0; i < n_; ++i) kx += std::abs(last[i]);
-  double x_tail = kx * theta_ / (order_ + 1 - theta_);
-  if (order_ == kMaxOrder) x_tail += kx;
+  double kp = kx;  // the same sum continued over the rest of z
+  for (Eigen::Index i = n_; i < dim_; ++i) kp += std::abs(last[i]);
+  const double ratio = theta_ / (order_ + 1 - theta_);
+  tail_ = kp * ratio;
+  double x_tail = kx * ratio;
+  if (order_ == kMaxOrder) {  // did not converge to negligible: keep the last term as slack
+    tail_ += kp;
+    x_tail += kx;
+  }
   const Eigen::Index nw = static_cast<Eigen::Index>(watched_.size());
   for (Eigen::Index w = 0; w < nw; ++w)
     yrad_[static_cast<std::size_t>(w)] = row_norm_C_[static_cast<std::size_t>(w)] * x_tail;
@@ -584,11 +587,21 @@ void Flow::propagate(double* z, const std::int8_t* sign, double dt) {
 }
 
 void Flow::outputs(const double* z, double* y) const {
+  switch (n_) {  // the metrics call this after every step: unrolled rows for small plants
+    case 1: outputs_n<1>(z, y); break;
+    case 2: outputs_n<2>(z, y); break;
+    case 3: outputs_n<3>(z, y); break;
+    case 4: outputs_n<4>(z, y); break;
+    default: outputs_n<0>(z, y); break;
+  }
+}
+
+template <int N>
+void Flow::outputs_n(const double* z, double* y) const {
   const Eigen::Index p = sys_->C.rows();
   const double* C = C_rows_.data();
   for (Eigen::Index o = 0; o < p; ++o) {
-    double s = 0.0;
-    for (Eigen::Index j = 0; j < n_; ++j) s += C[o * n_ + j] * z[j];
+    double s = dot<N>(C + o * n_, z, n_);
     if (signals_) s += w0_[o] + w1_[o] * z[dim_ - 1];
     y[o] = s;
   }

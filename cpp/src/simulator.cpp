@@ -99,6 +99,7 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   pattern_.assign(flow_.watched().size(), 0);
   must_fire_.assign(static_cast<std::size_t>(2 * K), 0);
   cand_.assign(static_cast<std::size_t>(2 * K), std::numeric_limits<double>::infinity());
+  y_.assign(static_cast<std::size_t>(sys_.C.rows()), 0.0);
   metrics_.window_start = window_start;
   if (opt_.record) {
     // Room for a typical short run up front: growing eight logs from empty by doubling costs
@@ -165,12 +166,8 @@ void Simulator::note_state_for_metrics() {
   const Eigen::Index n = sys_.nstates();
   for (Eigen::Index i = 0; i < n; ++i)
     metrics_.max_abs_x_window = std::max(metrics_.max_abs_x_window, std::abs(z_[i]));
-  double y[64];
-  if (sys_.C.rows() <= 64) {
-    flow_.outputs(z_.data(), y);
-    for (Eigen::Index o = 0; o < sys_.C.rows(); ++o)
-      metrics_.max_abs_y_window = std::max(metrics_.max_abs_y_window, std::abs(y[o]));
-  }
+  flow_.outputs(z_.data(), y_.data());
+  for (double y : y_) metrics_.max_abs_y_window = std::max(metrics_.max_abs_y_window, std::abs(y));
 }
 
 bool Simulator::check_state() {

@@ -169,3 +169,19 @@ TEST(Simulator, RejectsBadInputWithMessage) {
   EXPECT_THROW(Simulator(t, Eigen::VectorXd::Constant(1, 1.0), Eigen::MatrixXd::Zero(1, 2), opts(-1.0)),
                std::invalid_argument);
 }
+
+TEST(Simulator, WindowOutputMetricCoversEveryOutput) {
+  // 70 outputs y_o = c_o x of the paper plant, the pair on output 0 (c_0 = 1): the window's
+  // max |y| is max |c| times the window's max |x|, the largest output at the largest state.
+  // (Plants with more than 64 outputs used to be left out of this metric.)
+  System s = paper_system();
+  const Eigen::Index p = 70;
+  s.C = Eigen::MatrixXd::Ones(p, 1);
+  for (Eigen::Index o = 1; o < p; ++o) s.C(o, 0) = (o % 2 ? -1.0 : 1.0) * (1.0 + 0.01 * static_cast<double>(o));
+  const double cmax = s.C.cwiseAbs().maxCoeff();
+  Simulator sim(s, Eigen::VectorXd::Constant(1, 20.0), Eigen::MatrixXd::Zero(1, 2), opts(20.0), 10.0);
+  sim.advance_to(20.0);
+  const Metrics& m = sim.metrics();
+  ASSERT_GT(m.max_abs_x_window, 0.0);
+  EXPECT_EQ(m.max_abs_y_window, cmax * m.max_abs_x_window);
+}

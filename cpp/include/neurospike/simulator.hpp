@@ -109,6 +109,7 @@ class Simulator {
   double h_hint_ = std::numeric_limits<double>::infinity();
   std::vector<char> must_fire_;
   std::vector<double> cand_;  // per potential: zero found in this step (tau), or infinity
+  std::vector<double> y_;     // all outputs, for the window metrics
   SpikeLog spikes_;
   SegmentLog segments_;
   Metrics metrics_;
