@@ -100,6 +100,8 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   must_fire_.assign(static_cast<std::size_t>(2 * K), 0);
   cand_.assign(static_cast<std::size_t>(2 * K), std::numeric_limits<double>::infinity());
   y_.assign(static_cast<std::size_t>(sys_.C.rows()), 0.0);
+  poly_.assign(static_cast<std::size_t>(2 * K * (kMaxOrder + 1)), 0.0);
+  cands_.resize(static_cast<std::size_t>(2 * K));
   metrics_.window_start = window_start;
   if (opt_.record) {
     // Room for a typical short run up front: growing eight logs from empty by doubling costs
@@ -324,6 +326,13 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
     // not be told apart once rounded, so they fire together in pair order.
     const double t_ulps = 2.0 * kEps * std::abs(t_hi_) / h;
     auto tol = [&](double tau) { return 8.0 * kEps * std::max(tau, 1e-3) + t_ulps; };
+    // Threshold searches in two passes. First, every integrating potential's polynomial
+    // delta - xi(tau) is gathered, and those clearly above zero on the whole step are set
+    // aside; the rest are then searched earliest-looking first (by the secant through tau = 0
+    // and 1), so that the first zero polished bounds the later searches, which then mostly
+    // end at the cheap test instead of polishing a zero that is not the step's event.
+    int ncand = 0;
+    const std::size_t stride = static_cast<std::size_t>(kMaxOrder + 1);
     for (Eigen::Index k = 0; k < K; ++k) {
       const NeuronPair& pr = sys_.pairs[static_cast<std::size_t>(k)];
       const std::int8_t s = pattern_[static_cast<std::size_t>(flow_.watched_index(k))];
@@ -332,27 +341,44 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
         cand_[fi] = std::numeric_limits<double>::infinity();  // no zero on this step
         if (!((l == 0 && s > 0) || (l == 1 && s < 0))) continue;  // leaking only: cannot rise
         const Eigen::Index i = n + 2 * k + l;
-        coeffs[0] = pr.delta[l] - flow_.coeff(0)[i];
-        coeffs[1] = -flow_.coeff(1)[i];
-        double rest = 0.0;
+        double* c = poly_.data() + fi * stride;
+        c[0] = pr.delta[l] - flow_.coeff(0)[i];
+        c[1] = -flow_.coeff(1)[i];
+        double rest = 0.0, sum = 0.0;
         for (int m = 2; m <= p; ++m) {
-          coeffs[m] = -flow_.coeff(m)[i];
-          rest += std::abs(coeffs[m]);
+          c[m] = -flow_.coeff(m)[i];
+          rest += std::abs(c[m]);
+          sum += c[m];
         }
         // The rule is that a potential reaching its threshold within rounding fires. The
         // computed potential carries rounding of the magnitudes summed to form it; at a
         // tangential touch those cancel, so the search's own allowance (relative to the
         // shifted coefficients, which vanish there) would leave the outcome to the last ulp.
-        const double mag = pr.delta[l] + std::abs(flow_.coeff(0)[i]) + std::abs(coeffs[1]) + rest;
+        const double mag = pr.delta[l] + std::abs(flow_.coeff(0)[i]) + std::abs(c[1]) + rest;
         const double radius = flow_.tail() + 16.0 * kEps * mag;
-        double root;
-        const double T = std::min(1.0, best + tol(best));
-        if (clearly_positive(coeffs[0], coeffs[1], rest, T, radius)) continue;
-        if (first_nonpositive(coeffs, p, radius, T, root)) {
-          cand_[fi] = root;
-          if (root < best) best = root;
-          event = true;
-        }
+        if (clearly_positive(c[0], c[1], rest, 1.0, radius)) continue;
+        const double end = c[0] + c[1] + sum;  // about p(1)
+        Candidate& cd = cands_[static_cast<std::size_t>(ncand++)];
+        cd.fi = fi;
+        cd.rest = rest;
+        cd.radius = radius;
+        cd.guess = end < 0.0 ? c[0] / (c[0] - end) : 2.0;
+      }
+    }
+    // Insertion sort: a handful of candidates at most.
+    for (int a = 1; a < ncand; ++a)
+      for (int b = a; b > 0 && cands_[static_cast<std::size_t>(b)].guess < cands_[static_cast<std::size_t>(b - 1)].guess; --b)
+        std::swap(cands_[static_cast<std::size_t>(b)], cands_[static_cast<std::size_t>(b - 1)]);
+    for (int a = 0; a < ncand; ++a) {
+      const Candidate& cd = cands_[static_cast<std::size_t>(a)];
+      const double* c = poly_.data() + cd.fi * stride;
+      const double T = std::min(1.0, best + tol(best));
+      if (T < 1.0 && clearly_positive(c[0], c[1], cd.rest, T, cd.radius)) continue;
+      double root;
+      if (first_nonpositive(c, p, cd.radius, T, root)) {
+        cand_[cd.fi] = root;
+        if (root < best) best = root;
+        event = true;
       }
     }
     for (int w = 0; w < nw; ++w) {

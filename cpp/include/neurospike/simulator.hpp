@@ -110,6 +110,14 @@ class Simulator {
   std::vector<char> must_fire_;
   std::vector<double> cand_;  // per potential: zero found in this step (tau), or infinity
   std::vector<double> y_;     // all outputs, for the window metrics
+  // Threshold search workspace: per potential, delta - xi(tau) as a polynomial; the potentials
+  // to search this step, in the order they are searched.
+  struct Candidate {
+    std::size_t fi;
+    double rest, radius, guess;
+  };
+  std::vector<double> poly_;
+  std::vector<Candidate> cands_;
   SpikeLog spikes_;
   SegmentLog segments_;
   Metrics metrics_;
