@@ -366,9 +366,9 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
       }
     }
     // Insertion sort: a handful of candidates at most.
-    for (int a = 1; a < ncand; ++a)
-      for (int b = a; b > 0 && cands_[static_cast<std::size_t>(b)].guess < cands_[static_cast<std::size_t>(b - 1)].guess; --b)
-        std::swap(cands_[static_cast<std::size_t>(b)], cands_[static_cast<std::size_t>(b - 1)]);
+    for (std::size_t a = 1; a < static_cast<std::size_t>(ncand); ++a)
+      for (std::size_t b = a; b > 0 && cands_[b].guess < cands_[b - 1].guess; --b)
+        std::swap(cands_[b], cands_[b - 1]);
     for (int a = 0; a < ncand; ++a) {
       const Candidate& cd = cands_[static_cast<std::size_t>(a)];
       const double* c = poly_.data() + cd.fi * stride;
