@@ -64,6 +64,50 @@ inline void eval3_lanes(const double* c, int deg, double s, double& v, double& d
   d2v = e2[0] + e2[1];
 }
 
+// Bounds on p and p' over [0, w] from the coefficients d of the expansion about the left end,
+// and p(w) alongside: the powers of w come from a table built in two interleaved chains
+// (w^m = w^(m-2) w^2), so the sums below are independent multiply-adds instead of one chain
+// through w^m.
+struct PolyBounds {
+  double rest;     // >= |p(s) - d0 - d1 s| on [0, w]
+  double drest;    // >= |p'(s) - d1| on [0, w]
+  double p_right;  // p(w)
+  double mag;      // the magnitudes summed: the scale of the rounding of all of the above
+};
+
+#if defined(__GNUC__)
+[[gnu::always_inline]]  // once per interval in both searches
+#endif
+inline PolyBounds poly_bounds(const double* d, int deg, double w) {
+  V2 rest2 = {0.0, 0.0}, drest2 = {0.0, 0.0};
+  V2 p2 = {d[0], d[1] * w};  // p(b): even orders in lane 0, odd in lane 1, as in eval3
+  const double w2 = w * w;
+  const V2 step = {w2, w2};
+  V2 pw = {w2, w * w2};  // w^m, w^(m+1)
+  V2 pd = {w, w2};       // w^(m-1), w^m
+  int m = 2;
+  for (; m + 1 <= deg; m += 2) {
+    const V2 dm = load2(d + m), am = abs2(dm);
+    rest2 += am * pw;
+    drest2 += (load2(kOrder.v + m) * am) * pd;
+    p2 += dm * pw;
+    pw *= step;
+    pd *= step;
+  }
+  if (m <= deg) {  // an even last order: lane 0 only
+    const V2 dm = {d[m], 0.0}, am = abs2(dm);
+    rest2 += am * pw;
+    drest2 += (load2(kOrder.v + m) * am) * pd;
+    p2 += dm * pw;
+  }
+  PolyBounds r;
+  r.rest = rest2[0] + rest2[1];
+  r.drest = drest2[0] + drest2[1];
+  r.p_right = p2[0] + p2[1];
+  r.mag = std::abs(d[0]) + std::abs(d[1]) * w + r.rest;
+  return r;
+}
+
 // Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
 double polish(const double* c, int deg, double w) {
   double lo = 0.0, hi = w;
@@ -164,33 +208,8 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, double T, d
       taylor_shift(c, deg, iv.a, shifted);
       d = shifted;
     }
-    // Bounds on p and p' over [a, b] from the expansion about a, and p(b) alongside: the
-    // powers of w come from a table built in two interleaved chains (w^m = w^(m-2) w^2), so
-    // the sums below are independent multiply-adds instead of one chain through w^m.
-    V2 rest2 = {0.0, 0.0}, drest2 = {0.0, 0.0};
-    V2 p2 = {d[0], d[1] * w};  // p(b): even orders in lane 0, odd in lane 1, as in eval3
-    const double w2 = w * w;
-    const V2 step = {w2, w2};
-    V2 pw = {w2, w * w2};  // w^m, w^(m+1)
-    V2 pd = {w, w2};       // w^(m-1), w^m
-    int m = 2;
-    for (; m + 1 <= deg; m += 2) {
-      const V2 dm = load2(d + m), am = abs2(dm);
-      rest2 += am * pw;
-      drest2 += (load2(kOrder.v + m) * am) * pd;
-      p2 += dm * pw;
-      pw *= step;
-      pd *= step;
-    }
-    if (m <= deg) {  // an even last order: lane 0 only
-      const V2 dm = {d[m], 0.0}, am = abs2(dm);
-      rest2 += am * pw;
-      drest2 += (load2(kOrder.v + m) * am) * pd;
-      p2 += dm * pw;
-    }
-    const double rest = rest2[0] + rest2[1], drest = drest2[0] + drest2[1];
-    const double p_right = p2[0] + p2[1];
-    const double mag = std::abs(d[0]) + std::abs(d[1]) * w + rest;
+    const PolyBounds bounds = poly_bounds(d, deg, w);
+    const double rest = bounds.rest, drest = bounds.drest, p_right = bounds.p_right, mag = bounds.mag;
     const double local = 8.0 * kEps * mag;  // rounding of the bounds formed here
     // On [0, b] the sums just formed are those of the enclosure at b.
     const double rb = !relative ? r0
