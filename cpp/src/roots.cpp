@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace neurospike {
@@ -160,6 +162,243 @@ double polish(const double* c, int deg, double w) {
   return s;
 }
 
+// ---- Exponential terms ----------------------------------------------------------------------
+
+// x y = p + e exactly: Dekker's product with Veltkamp's splitting, which needs no FMA and so
+// gives the same bits on every machine. The terms' arguments r s and w s are large where the
+// modes are fast (w s = 1e5 at the end of a step is usual): rounded, they would cost |w s| ulp
+// of the term; with the error part the term is good to about an ulp at any argument.
+inline void split(double x, double& hi, double& lo) {
+  const double t = 134217729.0 * x;  // 2^27 + 1
+  hi = t - (t - x);
+  lo = x - hi;
+}
+
+inline void two_prod(double x, double y, double& p, double& e) {
+  p = x * y;
+  double xh, xl, yh, yl;
+  split(x, xh, xl);
+  split(y, yh, yl);
+  e = ((xh * yh - p) + xh * yl + xl * yh) + xl * yl;
+}
+
+// e^{r x}, r x <= 0, to about 2 ulp: |e| <= ulp(r x) / 2 < 1e-13 wherever the result is
+// normal, so the first order of e^e is exact to rounding.
+inline double exp_rx(double r, double x) {
+  double p, e;
+  two_prod(r, x, p, e);
+  const double v = std::exp(p);
+  return v + v * e;
+}
+
+// cos(w x) and sin(w x) to about 2 ulp: second order in the error part, whose cube is below
+// eps for |w x| < 1e11.
+inline void cos_sin_wx(double w, double x, double& cw, double& sw) {
+  double p, e;
+  two_prod(w, x, p, e);
+  const double c = std::cos(p), s = std::sin(p);
+  const double h = 0.5 * e * e;
+  cw = c - (s * e + c * h);
+  sw = s + (c * e - s * h);
+}
+
+// An upper bound on e^y, y <= 0, within a factor 4, from the binary exponent alone: deciding
+// that a term is negligible costs no exponential. The rounding of y log2(e) (a few ulp of at
+// most 1100) is far inside the margin of the +1.
+inline double exp_bound(double y) {
+  const double l = std::max(y * 1.4426950408889634, -1100.0);
+  const int k = std::max(static_cast<int>(l) + 1, -1022);  // truncation rounds up for l <= 0
+  const std::uint64_t bits = static_cast<std::uint64_t>(k + 1023) << 52;
+  double v;
+  std::memcpy(&v, &bits, sizeof v);
+  return v;
+}
+
+// rho = |(a, b)|; a real term needs no square root.
+inline double amplitude(const ExpTerm& t) {
+  return t.w == 0.0 ? std::abs(t.a) : std::sqrt(t.a * t.a + t.b * t.b);
+}
+
+// |r + i w|, the factor each derivative of a term brings (|g^(k)| <= rho |r + i w|^k e^{r s}).
+inline double rate(const ExpTerm& t) { return t.w == 0.0 ? std::abs(t.r) : std::sqrt(t.r * t.r + t.w * t.w); }
+
+// A term's bound rho e^{r x} on [x, ...], without an exponential; it is counted as rounding
+// there when this is at most `level`, a share of the rounding of p on the interval.
+inline double cheap_bound(const ExpTerm& t, double x) { return amplitude(t) * exp_bound(t.r * x); }
+
+// One term and its first two derivatives at x.
+#if defined(__GNUC__)
+[[gnu::always_inline]]
+#endif
+inline void term3(const ExpTerm& t, double x, double& v, double& dv, double& d2v, double& scale) {
+  const double E = exp_rx(t.r, x);
+  if (t.w == 0.0) {
+    v = t.a * E;
+    dv = t.r * v;
+    d2v = t.r * dv;
+    scale = std::abs(t.a) * E;
+    return;
+  }
+  double cw, sw;
+  cos_sin_wx(t.w, x, cw, sw);
+  // g = Re((a - i b) e^{(r + i w) s}): each derivative multiplies (a - i b) by (r + i w).
+  const double p1 = t.r * t.a + t.w * t.b, q1 = t.r * t.b - t.w * t.a;
+  const double p2 = t.r * p1 + t.w * q1, q2 = t.r * q1 - t.w * p1;
+  v = E * (t.a * cw + t.b * sw);
+  dv = E * (p1 * cw + q1 * sw);
+  d2v = E * (p2 * cw + q2 * sw);
+  scale = amplitude(t) * E;
+}
+
+// The sum of the terms not negligible on [x0, ...] at x, and its first two derivatives; `d3`
+// bounds the sum's third derivative, for the polish's test of convergence.
+inline void terms3(const ExpTerm* t, int n, double x0, double level, double x, double& v, double& dv,
+                   double& d2v, double& d3) {
+  v = dv = d2v = d3 = 0.0;
+  for (int i = 0; i < n; ++i) {
+    if (cheap_bound(t[i], x0) <= level) continue;
+    double tv, tdv, td2v, scale;
+    term3(t[i], x, tv, tdv, td2v, scale);
+    const double k = rate(t[i]);
+    v += tv;
+    dv += tdv;
+    d2v += td2v;
+    d3 += scale * (k * k * k);
+  }
+}
+
+// The sum of the terms not negligible on [x0, ...] at x; real ones only when `real` is set,
+// oscillating ones only when `oscillating` is.
+inline double terms_value(const ExpTerm* t, int n, double x0, double level, double x, bool real,
+                          bool oscillating) {
+  double v = 0.0;
+  for (int i = 0; i < n; ++i) {
+    if (!(t[i].w == 0.0 ? real : oscillating) || cheap_bound(t[i], x0) <= level) continue;
+    const double E = exp_rx(t[i].r, x);
+    if (t[i].w == 0.0) {
+      v += t[i].a * E;
+    } else {
+      double cw, sw;
+      cos_sin_wx(t[i].w, x, cw, sw);
+      v += E * (t[i].a * cw + t[i].b * sw);
+    }
+  }
+  return v;
+}
+
+// What the terms contribute on an interval [a, b] of width h.
+struct TermBounds {
+  double lower = 0.0;       // <= sum g on [a, b]
+  double at_a = 0.0;        // sum g(a)
+  double real_at_b = 0.0;   // sum g(b) over the real terms (the oscillating ones on demand)
+  double dlower = 0.0;      // <= sum g' on [a, b]
+  double dupper = 0.0;      // >= sum g' on [a, b]
+  double mag = 0.0;         // sum rho e^{r a}: the scale of the rounding of the above
+  double dmag = 0.0;        // sum rho |r + i w| e^{r a}: that of the derivative bounds
+  double folded = 0.0;      // sum of the bounds of the negligible terms, counted as rounding
+  double dfolded = 0.0;     // and of their derivatives
+  bool oscillating = false;  // an oscillating term was evaluated: f(b) needs another pass
+};
+
+TermBounds term_bounds(const ExpTerm* t, int n, double a, double b, double h, double level) {
+  TermBounds tb;
+  for (int i = 0; i < n; ++i) {
+    const ExpTerm& g = t[i];
+    const double rho = amplitude(g);
+    const double bound = rho * exp_bound(g.r * a);
+    const double k = rate(g);
+    if (bound <= level) {
+      tb.folded += bound;
+      tb.dfolded += bound * k;
+      continue;
+    }
+    const double Ea = exp_rx(g.r, a);
+    const double m0 = rho * Ea, m1 = m0 * k;  // sup |g|, sup |g'| on [a, b]
+    tb.mag += m0;
+    tb.dmag += m1;
+    if (g.w == 0.0) {
+      // Monotone: the range is that of the end values, and so is the derivative's.
+      const double Eb = exp_rx(g.r, b);
+      const double ga = g.a * Ea, gb = g.a * Eb;
+      tb.at_a += ga;
+      tb.real_at_b += gb;
+      tb.lower += std::min(ga, gb);
+      const double da = g.r * ga, db = g.r * gb;
+      tb.dlower += std::min(da, db);
+      tb.dupper += std::max(da, db);
+      continue;
+    }
+    tb.oscillating = true;
+    double cw, sw;
+    cos_sin_wx(g.w, a, cw, sw);
+    const double p1 = g.r * g.a + g.w * g.b, q1 = g.r * g.b - g.w * g.a;
+    const double ga = Ea * (g.a * cw + g.b * sw), da = Ea * (p1 * cw + q1 * sw);
+    const double m2 = m1 * k;  // sup |g''|
+    tb.at_a += ga;
+    // The expansions about a are sharp on short intervals, the amplitude on long ones.
+    tb.lower += std::max({-m0, ga - h * m1, ga + std::min(0.0, da * h) - 0.5 * h * h * m2});
+    tb.dlower += std::max(-m1, da - h * m2);
+    tb.dupper += std::min(m1, da + h * m2);
+  }
+  return tb;
+}
+
+// Zero of f = p + terms on [0, w] (p's coefficients d about x0, the terms at x0 + s) where
+// f(0) = fa > 0 >= f(w) = fb and f is strictly decreasing. Halley's iteration as in polish,
+// from the secant's point since a fast term makes the quadratic model of p a poor start.
+double polish_terms(const double* d, int deg, double x0, double w, const ExpTerm* t, int n, double level,
+                    double fa, double fb) {
+  double lo = 0.0, hi = w;
+  double s = w * (fa / (fa - fb));
+  if (!(s > lo && s < hi)) s = 0.5 * w;
+  // Halley's steps stay on one side of a convex zero, so the bracket need not shrink while
+  // they converge; only a run without the steps themselves shrinking calls for bisection.
+  double last = w;
+  int slow = 0;
+  for (int it = 0; it < 200; ++it) {
+    double v, dv, d2v, tv, tdv, td2v, d3;
+    eval3_lanes(d, deg, s, v, dv, d2v);
+    terms3(t, n, x0, level, x0 + s, tv, tdv, td2v, d3);
+    v += tv;
+    dv += tdv;
+    d2v += td2v;
+    if (v > 0) {
+      lo = s;
+    } else if (v < 0) {
+      hi = s;
+    } else {
+      return s;
+    }
+    double step = 0.0;
+    bool ok = dv < 0;
+    if (ok) {
+      const double den = 2.0 * dv * dv - v * d2v;
+      step = (den > 0.0) ? -2.0 * v * dv / den : -v / dv;
+    }
+    const double x = x0 + s;
+    double next = s + step;
+    if (std::abs(step) > 0.5 * last) {
+      if (++slow >= 4) ok = false;
+    } else {
+      slow = 0;
+    }
+    if (!ok || !(next > lo && next < hi)) {
+      next = 0.5 * (lo + hi);
+      slow = 0;
+    } else {
+      // Halley's error after a step h is about h^3 (f''^2 / (4 f'^2) + |f'''| / (6 |f'|)):
+      // p's third derivative is not at hand, the 1e-6 covers it as in polish.
+      const double q = d2v / dv;
+      const double err = std::abs(step) * step * step * (0.25 * q * q + d3 / (6.0 * std::abs(dv)));
+      if (std::abs(step) <= 1e-6 * s && err <= 0.1 * kEps * x) return next;
+      last = std::abs(step);
+    }
+    if (std::abs(next - s) <= 2.0 * kEps * x || hi - lo <= 2.0 * kEps * (x0 + hi)) return next;
+    s = next;
+  }
+  return s;
+}
+
 }  // namespace
 
 void eval3(const double* c, int deg, double s, double& v, double& dv, double& d2v) {
@@ -243,6 +482,93 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, double T, d
         return true;
       }
       if (pb <= noise) {
+        root = iv.b;
+        return true;
+      }
+      continue;
+    }
+    const double mid = iv.a + 0.5 * w;
+    stack[top++] = {mid, iv.b};
+    stack[top++] = {iv.a, mid};
+  }
+  return false;
+}
+
+bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTerm* terms, int nterms,
+                       double T, double& root) {
+  if (nterms <= 0) return first_nonpositive(c, deg, e, T, root);
+  struct Interval {
+    double a, b;
+  };
+  // As in the polynomial search: depth first, left half first, at most one pending right half
+  // per level.
+  Interval stack[192];
+  int top = 0;
+  stack[top++] = {0.0, T};
+  double shifted[kMaxOrder + 1];
+  const double floor_width = 8.0 * kEps * T * 1e-6;
+  const bool relative = e.rel > 0.0;
+  auto radius = [&](double s) {
+    if (!relative || s == 0.0) return e.fixed + e.rel * e.q0;
+    double q = std::abs(c[deg]);
+    for (int m = deg - 1; m >= 1; --m) q = q * s + std::abs(c[m]);
+    return e.fixed + e.rel * (e.q0 + q * s);
+  };
+  const double r0 = radius(0.0);
+
+  while (top > 0) {
+    const Interval iv = stack[--top];
+    const double w = iv.b - iv.a;
+    const double* d = c;
+    if (iv.a != 0.0) {
+      taylor_shift(c, deg, iv.a, shifted);
+      d = shifted;
+    }
+    const PolyBounds bounds = poly_bounds(d, deg, w);
+    const double rest = bounds.rest, drest = bounds.drest, mag = bounds.mag;
+    // A term below this share of p's rounding is counted as rounding: all of them together
+    // add at most one more eps of p's magnitudes to the allowance.
+    const double level = kEps * mag / nterms;
+    const TermBounds tb = term_bounds(terms, nterms, iv.a, iv.b, w, level);
+    // exp, cos and sin are good to about an ulp, the products about a to a few more; 16 ulp
+    // of the terms' magnitudes covers them and the sums formed from them here.
+    const double local = 8.0 * kEps * mag + 16.0 * kEps * tb.mag + tb.folded;
+    const double rb = !relative ? r0
+                      : iv.a == 0.0 ? e.fixed + e.rel * (e.q0 + (mag - std::abs(d[0])))
+                                    : radius(iv.b);
+    const double noise = rb + local;
+    const double lower = d[0] + std::min(0.0, d[1] * w) - rest + tb.lower;
+    if (lower > noise) continue;  // provably positive on [a, b]
+    const double fa = d[0] + tb.at_a;
+    if (iv.a > 0.0 && fa <= noise && fa <= (relative ? radius(iv.a) : r0) + local) {
+      root = iv.a;  // reached within the enclosure at the left end
+      return true;
+    }
+    // Unlike p's bounds, those of the terms' derivatives are not grossly pessimistic, so
+    // their rounding must be allowed for.
+    const double dslack = 8.0 * kEps * (std::abs(d[1]) + drest) + 16.0 * kEps * tb.dmag + tb.dfolded;
+    if (fa > noise && d[1] - drest + tb.dlower - dslack > 0.0) continue;  // positive at a and increasing
+    if (d[1] + drest + tb.dupper + dslack < 0.0) {
+      // Strictly decreasing: a zero iff the right end is not positive.
+      double fb = bounds.p_right + tb.real_at_b;
+      if (tb.oscillating) fb += terms_value(terms, nterms, iv.a, level, iv.b, false, true);
+      if (fb > noise) continue;
+      if (fb > 0.0) {
+        root = iv.b;  // stays within the enclosure: counts as touching
+        return true;
+      }
+      root = iv.a + polish_terms(d, deg, iv.a, w, terms, nterms, level, fa, fb);
+      return true;
+    }
+    if (w <= std::max(8.0 * kEps * iv.b, floor_width)) {
+      // Rounding resolution reached without a decision.
+      const double mid = horner(d, deg, 0.5 * w) + terms_value(terms, nterms, iv.a, level, iv.a + 0.5 * w, true, true);
+      const double fb = horner(d, deg, w) + terms_value(terms, nterms, iv.a, level, iv.b, true, true);
+      if (mid <= noise) {
+        root = iv.a + 0.5 * w;
+        return true;
+      }
+      if (fb <= noise) {
         root = iv.b;
         return true;
       }

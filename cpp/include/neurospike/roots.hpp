@@ -47,4 +47,21 @@ inline bool first_nonpositive(const double* c, int deg, double r, double T, doub
   return first_nonpositive(c, deg, Enclosure{r, 0.0, 0.0}, T, root);
 }
 
+// A decaying term e^{r s} (a cos(w s) + b sin(w s)) of an event function, r <= 0, w >= 0.
+struct ExpTerm { double r = 0.0, w = 0.0, a = 0.0, b = 0.0; };
+
+// first_nonpositive for f(s) = p(s) + sum of the terms, with p's error enclosed by e as before;
+// the rounding of the terms' own evaluation is accounted for inside. nterms == 0 gives exactly
+// the polynomial version's result.
+//
+// The terms are the fast modes of a stiff flow, so the search keeps the same promise: on
+// [a, b] each term is bounded rigorously (a real one, w == 0, is monotone, so its range is
+// that of its end values; an oscillating one by the better of |g| <= rho e^{r a} and its
+// first- and second-order expansions about a), and likewise its derivative for the
+// monotonicity tests. A term whose bound on [a, b] is below the rounding of p there is
+// counted as rounding instead of being evaluated, which after the first part of a step is
+// the common case. Arguments are |r|, w <= 1e150 and amplitudes <= 1e150 in magnitude.
+bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTerm* terms, int nterms,
+                       double T, double& root);
+
 }  // namespace neurospike
