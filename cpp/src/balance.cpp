@@ -15,11 +15,10 @@ int clamp_exponent(int e) { return std::max(-kMaxExponent, std::min(kMaxExponent
 
 }  // namespace
 
-std::vector<int> balance_exponents(const System& system) {
-  const Eigen::Index n = system.nstates();
-  const Eigen::Index K = system.npairs();
-  std::vector<int> e(static_cast<std::size_t>(n + 2 * K), 0);
-  const Eigen::MatrixXd absA = system.A.cwiseAbs();
+std::vector<int> osborne_exponents(const Eigen::MatrixXd& A) {
+  const Eigen::Index n = A.rows();
+  std::vector<int> e(static_cast<std::size_t>(n), 0);
+  const Eigen::MatrixXd absA = A.cwiseAbs();
   std::vector<double> s(static_cast<std::size_t>(n), 1.0);
 
   // Osborne's iteration: for each state, the power of two that brings the off-diagonal row
@@ -54,6 +53,17 @@ std::vector<int> balance_exponents(const System& system) {
     }
     if (!changed) break;
   }
+  return e;
+}
+
+std::vector<int> balance_exponents(const System& system) {
+  const Eigen::Index n = system.nstates();
+  const Eigen::Index K = system.npairs();
+  std::vector<int> e = osborne_exponents(system.A);
+  e.resize(static_cast<std::size_t>(n + 2 * K), 0);
+  const Eigen::MatrixXd absA = system.A.cwiseAbs();
+  std::vector<double> s(static_cast<std::size_t>(n), 1.0);
+  for (Eigen::Index i = 0; i < n; ++i) s[static_cast<std::size_t>(i)] = std::ldexp(1.0, e[static_cast<std::size_t>(i)]);
 
   // The states' own rate after scaling, and the potentials' rows.
   double rate_x = 0.0;

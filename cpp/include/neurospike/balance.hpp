@@ -19,4 +19,8 @@ namespace neurospike {
 // weighed against the states' own rate and the leaks.
 std::vector<int> balance_exponents(const System& system);
 
+// The states' part alone, whatever it gains: Osborne's balancing of |A| in powers of two.
+// Also the first step of the modal decomposition (modal.hpp), whose eigenvectors it conditions.
+std::vector<int> osborne_exponents(const Eigen::MatrixXd& A);
+
 }  // namespace neurospike
