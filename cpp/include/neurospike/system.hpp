@@ -4,9 +4,13 @@
 #include <Eigen/Dense>
 
 #include <cstddef>
+#include <memory>
 #include <vector>
 
 namespace neurospike {
+
+class ModalCache;  // modal.hpp
+std::shared_ptr<ModalCache> make_modal_cache();
 
 // A pair of leaky integrate-and-fire neurons watching output `output` of the plant and
 // kicking input `input`. Index 0 is neuron 1 (integrates max(0, y), fires -alpha),
@@ -43,6 +47,9 @@ struct System {
   Eigen::MatrixXd E;  // (n, v.channels()); ignored when v is empty
   PiecewiseLinear disturbance;  // v
   PiecewiseLinear noise;        // w, one channel per output
+  // The modal basis of A, computed by the first flow that needs it and shared by every copy
+  // of this System (the runs of a batch, the sampling of a result): it costs O(n^3).
+  std::shared_ptr<ModalCache> modal_cache = make_modal_cache();
 
   Eigen::Index nstates() const { return A.rows(); }
   Eigen::Index npairs() const { return static_cast<Eigen::Index>(pairs.size()); }
