@@ -183,10 +183,13 @@ inline void two_prod(double x, double y, double& p, double& e) {
 }
 
 // e^{r x}, r x <= 0, to about 2 ulp: |e| <= ulp(r x) / 2 < 1e-13 wherever the result is
-// normal, so the first order of e^e is exact to rounding.
+// normal, so the first order of e^e is exact to rounding. Below e^-708 it is 0: subnormal
+// arithmetic costs a hundred times more, and the search allows 1e-290 of each amplitude for
+// it (kUnderflow).
 inline double exp_rx(double r, double x) {
   double p, e;
   two_prod(r, x, p, e);
+  if (p < -708.0) return 0.0;
   const double v = std::exp(p);
   return v + v * e;
 }
@@ -202,12 +205,17 @@ inline void cos_sin_wx(double w, double x, double& cw, double& sw) {
   sw = s + (c * e - s * h);
 }
 
-// An upper bound on e^y, y <= 0, within a factor 4, from the binary exponent alone: deciding
-// that a term is negligible costs no exponential. The rounding of y log2(e) (a few ulp of at
-// most 1100) is far inside the margin of the +1.
+// Allowance per unit amplitude for the terms' underflow: e^-708 < 1e-290.
+constexpr double kUnderflow = 1e-290;
+
+// An upper bound on e^y, y <= 0, within a factor 4 down to 2^-600, from the binary exponent
+// alone: deciding that a term is negligible costs no exponential. The rounding of y log2(e)
+// (a few ulp of at most 700) is far inside the margin of the +1; the floor keeps the bound
+// and its products with amplitudes normal (subnormals are slow), and it is still far below
+// any rounding level.
 inline double exp_bound(double y) {
-  const double l = std::max(y * 1.4426950408889634, -1100.0);
-  const int k = std::max(static_cast<int>(l) + 1, -1022);  // truncation rounds up for l <= 0
+  const double l = std::max(y * 1.4426950408889634, -700.0);
+  const int k = std::max(static_cast<int>(l) + 1, -600);  // truncation rounds up for l <= 0
   const std::uint64_t bits = static_cast<std::uint64_t>(k + 1023) << 52;
   double v;
   std::memcpy(&v, &bits, sizeof v);
@@ -515,6 +523,11 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTe
     return e.fixed + e.rel * (e.q0 + q * s);
   };
   const double r0 = radius(0.0);
+  double under = 0.0, dunder = 0.0;  // what the flushing of underflow may hide, in f and f'
+  for (int i = 0; i < nterms; ++i) {
+    under += kUnderflow * amplitude(terms[i]);
+    dunder += kUnderflow * amplitude(terms[i]) * rate(terms[i]);
+  }
 
   while (top > 0) {
     const Interval iv = stack[--top];
@@ -530,9 +543,10 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTe
     // add at most one more eps of p's magnitudes to the allowance.
     const double level = kEps * mag / nterms;
     const TermBounds tb = term_bounds(terms, nterms, iv.a, iv.b, w, level);
-    // exp, cos and sin are good to about an ulp, the products about a to a few more; 16 ulp
-    // of the terms' magnitudes covers them and the sums formed from them here.
-    const double local = 8.0 * kEps * mag + 16.0 * kEps * tb.mag + tb.folded;
+    // exp, cos and sin are good to about an ulp and a term's value to about 8; the expansions
+    // about a add those of g' and of sup |g'|, sup |g''| times h, which when they give the
+    // bound are at most twice the amplitude: about 50 ulp of the terms' magnitudes at worst.
+    const double local = 8.0 * kEps * mag + 64.0 * kEps * tb.mag + tb.folded + under;
     const double rb = !relative ? r0
                       : iv.a == 0.0 ? e.fixed + e.rel * (e.q0 + (mag - std::abs(d[0])))
                                     : radius(iv.b);
@@ -545,8 +559,8 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTe
       return true;
     }
     // Unlike p's bounds, those of the terms' derivatives are not grossly pessimistic, so
-    // their rounding must be allowed for.
-    const double dslack = 8.0 * kEps * (std::abs(d[1]) + drest) + 16.0 * kEps * tb.dmag + tb.dfolded;
+    // their rounding must be allowed for, as above.
+    const double dslack = 8.0 * kEps * (std::abs(d[1]) + drest) + 64.0 * kEps * tb.dmag + tb.dfolded + dunder;
     if (fa > noise && d[1] - drest + tb.dlower - dslack > 0.0) continue;  // positive at a and increasing
     if (d[1] + drest + tb.dupper + dslack < 0.0) {
       // Strictly decreasing: a zero iff the right end is not positive.
