@@ -312,6 +312,32 @@ TEST(RootsExp, BriefDipInsideTheTransientIsTheFirstZero) {
   EXPECT_NEAR(root, refg, 1e-14 * refg);
 }
 
+TEST(RootsExp, ShallowDipInsideAFastTransientIsFoundAndAClearedOneIsNot) {
+  // q(s) = s - 0.36 (e^{-2e6 s} - e^{-2e7 s}) has its minimum near s = 1.3e-7; with the
+  // constant set 1e-12 below or above that minimum, f dips by 1e-12 between a pair of zeros
+  // 9e-13 apart (f'' = 1e13 there) or clears zero by 1e-12: far above rounding, far below
+  // anything a coarse look at f would notice.
+  const std::vector<ExpTerm> t{{-2e6, 0.0, -0.36, 0.0}, {-2e7, 0.0, 0.36, 0.0}};
+  const Mixed q{{0.0, 1.0}, t};
+  LD lo = 1e-8L, hi = 1e-6L;
+  for (int it = 0; it < 300; ++it) {  // q is convex near its minimum: ternary search
+    const LD m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+    (q.value(m1) < q.value(m2) ? hi : lo) = (q.value(m1) < q.value(m2) ? m2 : m1);
+  }
+  const LD smin = 0.5L * (lo + hi), qmin = q.value(smin);
+  const Mixed dip{{static_cast<double>(-qmin - 1e-12L), 1.0}, t};
+  ASSERT_LT(dip.value(smin), -0.5e-12L);
+  double root = 0;
+  ASSERT_TRUE(dip.engine(1.0, 0.0, root));
+  const LD ref = bisect(dip, smin - 1e-9L, smin);
+  // The slope at the zero is about 4.5: rounding of 1e-16 in f moves it by 2e-17.
+  EXPECT_NEAR(root, static_cast<double>(ref), 1e-16);
+  EXPECT_LT(root, static_cast<double>(smin));
+  const Mixed clear{{static_cast<double>(-qmin + 1e-12L), 1.0}, t};
+  ASSERT_GT(clear.value(smin), 0.5e-12L);
+  EXPECT_FALSE(clear.engine(1.0, 0.0, root)) << root;
+}
+
 TEST(RootsExp, OscillatingTermFirstCrossing) {
   // 0.2 - 0.2 s + 0.4 e^{-30 s} cos(200 s): the first trough (s = pi/200) reaches below zero.
   const Mixed f{{0.2, -0.2}, {{-30.0, 200.0, 0.4, 0.0}}};
