@@ -166,8 +166,8 @@ double polish(const double* c, int deg, double w) {
 
 // x y = p + e exactly: Dekker's product with Veltkamp's splitting, which needs no FMA and so
 // gives the same bits on every machine. The terms' arguments r s and w s are large where the
-// modes are fast (w s = 1e5 at the end of a step is usual): rounded, they would cost |w s| ulp
-// of the term; with the error part the term is good to about an ulp at any argument.
+// modes are fast (w s = 1e5 for w = 1e5 at the end of a unit step): rounded, they would cost
+// |w s| ulp of the term; with the error part the term is good to about an ulp.
 inline void split(double x, double& hi, double& lo) {
   const double t = 134217729.0 * x;  // 2^27 + 1
   hi = t - (t - x);

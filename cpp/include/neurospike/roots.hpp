@@ -58,9 +58,14 @@ struct ExpTerm { double r = 0.0, w = 0.0, a = 0.0, b = 0.0; };
 // [a, b] each term is bounded rigorously (a real one, w == 0, is monotone, so its range is
 // that of its end values; an oscillating one by the better of |g| <= rho e^{r a} and its
 // first- and second-order expansions about a), and likewise its derivative for the
-// monotonicity tests. A term whose bound on [a, b] is below the rounding of p there is
-// counted as rounding instead of being evaluated, which after the first part of a step is
-// the common case. Arguments are |r|, w <= 1e150 and amplitudes <= 1e150 in magnitude.
+// monotonicity tests. A term whose bound on [a, b] is below a share of the rounding of p
+// there is counted as rounding instead of being evaluated, which after the first part of a
+// step is the common case.
+//
+// Range: |r|, w and the amplitudes at most 1e150 (the exact products r s, w s), |w| T below
+// 1e11 (the terms to about an ulp), and |r|, w well below 1e20 / T: halving stops at
+// 8 eps T 1e-6 near s = 0 as in the polynomial search, so a term must not change appreciably
+// over that width.
 bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTerm* terms, int nterms,
                        double T, double& root);
 
