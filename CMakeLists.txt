@@ -23,6 +23,7 @@ add_library(neurospike_core STATIC
   cpp/src/balance.cpp
   cpp/src/roots.cpp
   cpp/src/flow.cpp
+  cpp/src/flow_modal.cpp
   cpp/src/modal.cpp
   cpp/src/simulator.cpp
   cpp/src/sample.cpp
@@ -69,6 +70,7 @@ elseif(NEUROSPIKE_BUILD_TESTS)
     tests/cpp/test_simulator.cpp
     tests/cpp/test_geometry.cpp
     tests/cpp/test_batch.cpp
+    tests/cpp/test_modal.cpp
   )
   target_link_libraries(neurospike_tests PRIVATE neurospike_core GTest::gtest GTest::gtest_main)
   target_compile_options(neurospike_tests PRIVATE -Wall -Wextra $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)

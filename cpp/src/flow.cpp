@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace neurospike {
 
@@ -70,7 +71,7 @@ double inf_norm(const double* v, Eigen::Index n) {
 
 namespace neurospike {
 
-Flow::Flow(const System& system)
+Flow::Flow(const System& system, FlowMethod method)
     : sys_(&system),
       n_(system.nstates()),
       K_pairs_(system.npairs()),
@@ -160,10 +161,15 @@ Flow::Flow(const System& system)
   U_.setZero(n_, kMaxOrder + 1);
   y_m_.setZero(nw);
   set_piece(0.0);
+  if (method != FlowMethod::Taylor && !try_modal(method) && method == FlowMethod::Modal)
+    throw std::invalid_argument(
+        "flow='modal' needs a plant without disturbance or noise whose A is diagonalisable with "
+        "an eigenvector basis of condition number below 1e4 (after balancing)");
 }
 
 void Flow::set_piece(double t) {
   piece_start_ = t;
+  if (modal_) return;  // signal-free: one piece, its step fixed by the modes
   if (signals_) {
     if (!sys_->disturbance.empty()) {
       sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v0_, v1_);
@@ -331,6 +337,10 @@ void Flow::extend_x_tail(int m, double extra_mag) {
 }
 
 void Flow::expand_outputs(const double* z, double h) {
+  if (modal_) {
+    expand_outputs_modal(z, h);
+    return;
+  }
   h_ = h;
   double norm = (max_step_ == std::numeric_limits<double>::infinity()) ? 0.0 : 1.0 / max_step_;
   theta_ = h * norm;
@@ -421,7 +431,9 @@ void Flow::expand_outputs(const double* z, double h) {
 
 void Flow::expand_potentials(const std::int8_t* sign) {
   drive_sign_ = sign;  // read by finish_expansion and refine, within this step
-  if (x_pending_ && expand_fast_ != nullptr) {
+  if (modal_) {
+    expand_potentials_modal(sign);
+  } else if (x_pending_ && expand_fast_ != nullptr) {
     (this->*expand_fast_)(sign);
   } else {
     (this->*expand_xi_)(sign);
@@ -540,6 +552,7 @@ bool Flow::outputs_adequate_slow(Eigen::Index w) const {
 
 bool Flow::refine_further() {
   if (!finite()) return true;  // the caller stops on the overflow
+  if (modal_) return refine_modal();
   while (!adequate_) {
     if (order_ >= kMaxOrder) return false;
     // One more order with the general recurrences (the fast kernels compute the same bits
@@ -564,6 +577,10 @@ bool Flow::refine_further() {
 }
 
 void Flow::evaluate(double tau, double* z) const {
+  if (modal_) {
+    evaluate_modal(tau, z);
+    return;
+  }
   if (evaluate_ != nullptr) {
     (this->*evaluate_)(tau, z);
   } else {
@@ -580,8 +597,12 @@ void Flow::evaluate(double tau, double* z) const {
 
 void Flow::propagate(double* z, const std::int8_t* sign, double dt) {
   while (dt > 0.0) {
-    const double h = std::min(dt, max_step_);
+    double h = std::min(dt, max_step_);
     expand_outputs(z, h);
+    if (shorter_ < h) {
+      h = shorter_;
+      expand_outputs(z, h);
+    }
     expand_potentials(sign);
     evaluate(1.0, z);
     dt = (h == dt) ? 0.0 : dt - h;

@@ -70,7 +70,7 @@ void SegmentLog::clear() {
 
 Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eigen::MatrixXd& xi0,
                      const Options& options, double window_start)
-    : sys_(system), flow_((sys_.validate(), sys_)), opt_(options) {
+    : sys_(system), flow_((sys_.validate(), sys_), options.flow), opt_(options) {
   const Eigen::Index n = sys_.nstates();
   const Eigen::Index K = sys_.npairs();
   if (x0.size() != n) {
@@ -292,6 +292,12 @@ NS_INLINE void Simulator::expand_step(Step& st) {
   // encloses (magnitudes far apart), halve the step: the tails shrink like h^(p+1).
   for (int halvings = 0;; ++halvings) {
     flow_.expand_outputs(z_.data(), st.h);
+    if (flow_.shorter_step() < st.h) {
+      st.h = flow_.shorter_step();
+      st.short_step = true;
+      st.to_break = st.to_final = false;
+      flow_.expand_outputs(z_.data(), st.h);
+    }
     flow_.expand_potentials(flow_.signs());
     if (flow_.refine() || halvings == 60) break;
     st.h *= 0.5;
@@ -373,12 +379,19 @@ NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
       // scale at tau = 1 (a tiny threshold, a large drive) is still decided at its own scale.
       const Enclosure enc{flow_.potential_tail(2 * k + l), 16.0 * kEps,
                           pr.delta[l] + std::abs(xi0)};
-      if (clearly_positive(c[0], c[1], rest, 1.0, radius_at(enc, c[1], rest, 1.0))) continue;
+      // On the modal path, the fast modes' exponentials too; their amplitudes bound them.
+      int nterms = 0;
+      double tb = 0.0;
+      const ExpTerm* terms = flow_.potential_terms(2 * k + l, nterms, tb);
+      if (clearly_positive(c[0], c[1], rest, 1.0, radius_at(enc, c[1], rest, 1.0) + tb)) continue;
       const double end = c[0] + c[1] + sum;  // about p(1)
       Candidate& cd = cands_[static_cast<std::size_t>(ncand++)];
       cd.fi = fi;
       cd.rest = rest;
       cd.enc = enc;
+      cd.terms = terms;
+      cd.nterms = nterms;
+      cd.terms_bound = tb;
       cd.guess = end < 0.0 ? c[0] / (c[0] - end) : 2.0;
     }
   }
@@ -390,9 +403,11 @@ NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
     const Candidate& cd = cands_[static_cast<std::size_t>(a)];
     const double* c = poly_.data() + cd.fi * stride;
     const double T = std::min(1.0, best + simultaneity(h, best));
-    if (T < 1.0 && clearly_positive(c[0], c[1], cd.rest, T, radius_at(cd.enc, c[1], cd.rest, T))) continue;
+    if (T < 1.0 && clearly_positive(c[0], c[1], cd.rest, T, radius_at(cd.enc, c[1], cd.rest, T) + cd.terms_bound))
+      continue;
     double root;
-    if (first_nonpositive(c, p, cd.enc, T, root)) {
+    if (cd.nterms > 0 ? first_nonpositive(c, p, cd.enc, cd.terms, cd.nterms, T, root)
+                      : first_nonpositive(c, p, cd.enc, T, root)) {
       cand_[cd.fi] = root;
       if (root < best) best = root;
       event = true;
@@ -417,13 +432,28 @@ NS_INLINE bool Simulator::search_switches(double& best) {
     const double* poly = y + k0;
     double rest = 0.0;
     for (int m = 2; m <= deg; ++m) rest += std::abs(poly[m]);
-    if (clearly_positive(s * poly[0], s * poly[1], rest, best, flow_.output_radius(w))) continue;
+    // The fast modes' exponentials (modal path): only with the zero order 0, since the flow
+    // shortens a step that starts at a zero while they move the output.
+    int nterms = 0;
+    double tb = 0.0;
+    const ExpTerm* terms = flow_.output_terms(w, nterms, tb);
+    if (nterms > 0 && k0 != 0) throw std::logic_error("fast modes at an output's zero (please report this plant)");
+    if (clearly_positive(s * poly[0], s * poly[1], rest, best, flow_.output_radius(w) + tb)) continue;
     if (s < 0) {
       for (int m = 0; m <= deg; ++m) coeffs[m] = -poly[m];
       poly = coeffs;
+      neg_terms_.assign(terms, terms + nterms);
+      for (ExpTerm& t : neg_terms_) {
+        t.a = -t.a;
+        t.b = -t.b;
+      }
+      terms = neg_terms_.data();
     }
     double root;
-    if (first_nonpositive(poly, deg, flow_.output_radius(w), best, root) && root < best) {
+    const bool found = nterms > 0 ? first_nonpositive(poly, deg, Enclosure{flow_.output_radius(w), 0.0, 0.0}, terms,
+                                                      nterms, best, root)
+                                  : first_nonpositive(poly, deg, flow_.output_radius(w), best, root);
+    if (found && root < best) {
       best = root;
       event = true;
     }
@@ -441,6 +471,7 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
   const Eigen::Index n = sys_.nstates();
   const Eigen::Index dim = flow_.dim();
   flow_.evaluate(event ? tau : 1.0, z_next_.data());
+  flow_.remember(z_next_.data());
   for (Eigen::Index i = 0; i < dim; ++i)
     if (!std::isfinite(z_next_[i])) {
       term_ = Termination::NonFinite;
@@ -458,7 +489,9 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
   } else {
     advance_time(h * tau);
   }
-  h_hint_ = event ? std::max({4.0 * h * tau, 0.5 * h, 1e-3 * flow_.max_step()}) : 2.0 * h;
+  // A step shortened for a zero at its start says nothing of the steps the flow allows next.
+  if (!(st.short_step && !event))
+    h_hint_ = event ? std::max({4.0 * h * tau, 0.5 * h, 1e-3 * flow_.max_step()}) : 2.0 * h;
   if (event) {
     for (std::size_t fi = 0; fi < cand_.size(); ++fi)
       if (cand_[fi] <= tau + tol) must_fire_[fi] = 1;

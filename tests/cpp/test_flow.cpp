@@ -34,7 +34,7 @@ TEST(Flow, ScalarPotentialClosedForm) {
   // xi_1(t) = x0 (e^{a t} - e^{-mu t}) / (a + mu) while x > 0, xi_2 leaks.
   const double a = 1.0, mu = 0.5, x0 = 20.0;
   System s = scalar_system(a, mu);
-  Flow f(s);
+  Flow f(s, FlowMethod::Taylor);  // the Taylor model itself, as in every test here
   double z[3] = {x0, 0.0, 0.07};
   std::int8_t sign[1] = {1};
   const double t = 0.9;
@@ -52,7 +52,7 @@ TEST(Flow, RotationIsExact) {
   s.B(1, 0) = 1.0;
   s.C = Eigen::MatrixXd::Zero(1, 2);
   s.C(0, 0) = 1.0;
-  Flow f(s);
+  Flow f(s, FlowMethod::Taylor);
   double z[4] = {1.0, 0.0, 0.0, 0.0};
   std::int8_t sign[1] = {1};
   f.propagate(z, sign, 0.3);  // y = cos(3t) > 0 on [0, 0.3]
@@ -69,7 +69,7 @@ TEST(Flow, JordanBlockIsExact) {
   s.B = Eigen::MatrixXd::Ones(2, 1);
   s.C = Eigen::MatrixXd::Zero(1, 2);
   s.C(0, 0) = 1.0;
-  Flow f(s);
+  Flow f(s, FlowMethod::Taylor);
   double z[4] = {0.3, 2.0, 0.0, 0.0};
   std::int8_t sign[1] = {1};
   const double t = 5.0;
@@ -80,7 +80,7 @@ TEST(Flow, JordanBlockIsExact) {
 
 TEST(Flow, TailBoundIsTiny) {
   System s = scalar_system(1.0, 0.5);
-  Flow f(s);
+  Flow f(s, FlowMethod::Taylor);
   double z[3] = {20.0, 0.0, 0.0};
   f.expand_outputs(z, f.max_step());
   std::int8_t sign[1] = {1};
@@ -97,7 +97,7 @@ TEST(Flow, OutputSignFromFirstSignificantDerivative) {
   s.B = Eigen::MatrixXd::Ones(2, 1);
   s.C = Eigen::MatrixXd::Zero(1, 2);
   s.C(0, 0) = 1.0;
-  Flow f(s);
+  Flow f(s, FlowMethod::Taylor);
   double z[4] = {0.0, -1.0, 0.0, 0.0};
   f.expand_outputs(z, 0.1);
   EXPECT_EQ(f.signs()[0], -1);
@@ -136,7 +136,7 @@ TEST(Flow, FusedSmallSystemKernelMatchesTheGeneralPathBitForBit) {
         general.disturbance.values = Eigen::MatrixXd::Zero(1, 1);
         ASSERT_NO_THROW(fast.validate());
         ASSERT_NO_THROW(general.validate());
-        Flow ff(fast), fg(general);
+        Flow ff(fast, FlowMethod::Taylor), fg(general, FlowMethod::Taylor);
         const Eigen::Index dim = n + 2 * npairs;
         ASSERT_EQ(fg.dim(), dim + 1);
         std::vector<double> zf(static_cast<std::size_t>(dim)), zg(static_cast<std::size_t>(dim + 1), 0.0);
@@ -201,7 +201,7 @@ TEST(Flow, GeneralKernelMatchesALongDoubleRecurrence) {
         s.disturbance.values = Eigen::MatrixXd::Constant(1, 1, 0.3);
       }
       ASSERT_NO_THROW(s.validate());
-      Flow f(s);
+      Flow f(s, FlowMethod::Taylor);
       std::vector<double> z(static_cast<std::size_t>(f.dim()), 0.0);
       for (int i = 0; i < n; ++i) z[static_cast<std::size_t>(i)] = u(rng);
       const double h = 0.9 * f.max_step();
@@ -262,7 +262,7 @@ TEST(Flow, UnrolledOutputsMatchLongDouble) {
         s.noise.values = Eigen::MatrixXd::NullaryExpr(2, 3, [&]() { return u(rng); });
       }
       ASSERT_NO_THROW(s.validate());
-      Flow f(s);
+      Flow f(s, FlowMethod::Taylor);
       std::vector<double> z(static_cast<std::size_t>(f.dim()), 0.0), y(3);
       for (int i = 0; i < n; ++i) z[static_cast<std::size_t>(i)] = 1e3 * u(rng);
       f.outputs(z.data(), y.data());

@@ -1,17 +1,28 @@
 // The flow between jumps as a rigorous Taylor model of the augmented linear system.
 #pragma once
 
+#include "neurospike/modal.hpp"
 #include "neurospike/roots.hpp"
 #include "neurospike/system.hpp"
 
 #include <Eigen/Dense>
 
 #include <cmath>
+#include <complex>
 #include <cstdint>
 #include <limits>
 #include <vector>
 
 namespace neurospike {
+
+// How the flow between events is computed. Taylor: a Taylor model of the augmented system in
+// the caller's (balanced) coordinates, steps with h ||M||_inf <= 1. Modal: in modal
+// coordinates (modal.hpp), every mode in closed form; the event functions are Taylor series
+// of the modes slower than 1/h plus the fast modes' decaying exponentials, so that the step
+// is set by the slow modes and the leaks alone, and a step costs O(modes) per event function
+// instead of O(n^2) per order. Auto: Modal where it is exact (a basis conditioned better than
+// kMaxModalCondition, no exogenous signals) and pays (n >= 8, or steps at least 4x longer).
+enum class FlowMethod : int { Auto = 0, Taylor = 1, Modal = 2 };
 
 // Layout of the augmented state z used by the engine:
 //   z = [x (n); xi (2K, pair-major: xi_{0,1}, xi_{0,2}, xi_{1,1}, ...); c (1 if signals)]
@@ -25,7 +36,12 @@ namespace neurospike {
 // order p is at most ||K_p|| theta / (p + 1 - theta), a rigorous bound the event search uses.
 class Flow {
  public:
-  explicit Flow(const System& system);
+  // Throws std::invalid_argument if `method` is Modal and the plant admits no modal path.
+  explicit Flow(const System& system, FlowMethod method = FlowMethod::Auto);
+
+  // True when this flow takes the modal path.
+  bool modal() const { return modal_; }
+  const ModalBasis& basis() const { return *mb_; }
 
   const System& system() const { return *sys_; }
   Eigen::Index dim() const { return dim_; }
@@ -89,6 +105,30 @@ class Flow {
 
   // z(t + h tau) from the current expansion.
   void evaluate(double tau, double* z) const;
+  // After evaluate, when z (its output) is the state the next step starts from: the modal path
+  // keeps the modes it evaluated, so that the next step starts from them exactly instead of
+  // projecting z again (a projection costs a few ulps of the state each time).
+  void remember(const double* z);
+
+  // Modal path, after expand_outputs: where an output starts at a zero (a switch) while fast
+  // modes still move it, the step must be short enough for every mode to be in the Taylor
+  // series (the zero is divided out of a polynomial); this is that length, else infinity.
+  double shorter_step() const { return shorter_; }
+  // The decaying exponential terms of watched output w, and of potential q's threshold
+  // function delta - xi (after expand_potentials), in step units; `bound` gets the sum of
+  // their amplitudes, which bounds their sum on the whole step. None on the Taylor path.
+  const ExpTerm* output_terms(int w, int& count, double& bound) const {
+    const std::size_t wi = static_cast<std::size_t>(w);
+    count = out_count_.empty() ? 0 : out_count_[wi];
+    bound = count ? out_bound_[wi] : 0.0;
+    return count ? out_terms_.data() + wi * static_cast<std::size_t>(nm_) : nullptr;
+  }
+  const ExpTerm* potential_terms(Eigen::Index q, int& count, double& bound) const {
+    const std::size_t qi = static_cast<std::size_t>(q);
+    count = pot_count_.empty() ? 0 : pot_count_[qi];
+    bound = count ? pot_bound_[qi] : 0.0;
+    return count ? pot_terms_.data() + qi * static_cast<std::size_t>(nm_) : nullptr;
+  }
 
   // Propagate z over dt >= 0 with the pattern held fixed (no event search): sampling.
   void propagate(double* z, const std::int8_t* sign, double dt);
@@ -173,6 +213,39 @@ class Flow {
   // Order p = min(m, kMaxOrder) reached: the tail bound and the output enclosure radii.
   void finish_expansion(int m);
   Eigen::Index nw_ = 0;
+
+  // The modal path (flow_modal.cpp).
+  bool modal_ = false;
+  std::shared_ptr<const ModalBasis> mb_;
+  Eigen::Index nm_ = 0;                    // modes
+  std::vector<std::complex<double>> lam_;  // per mode
+  std::vector<double> rho1_;               // |lambda| per mode
+  double max_rate_ = 0.0;                  // largest |lambda|
+  Eigen::MatrixXcd Cm_;  // nw x modes: y_w = Re sum_j Cm(w, j) phi_j
+  Eigen::MatrixXcd Gq_;  // potentials x modes: Cm(src, j) / (lambda_j + mu_q), fast modes
+  std::vector<std::complex<double>> phi_, pw_, u_;  // modes at the start, (lambda h)^m / m!, Cm phi
+  mutable std::vector<std::complex<double>> phi_eval_;  // modes where evaluate was last called
+  std::vector<std::complex<double>> phi_cache_;
+  std::vector<double> pa_;  // |lambda h|^m / m! per mode, the magnitude of pw_
+  std::vector<double> ua_;  // |Re| + |Im| of u_, nw x modes: a bound of each term's size
+  std::vector<double> x_cache_;
+  bool cache_valid_ = false;
+  mutable Eigen::VectorXd f_eval_;
+  std::vector<char> exp_;  // per mode: an exponential term on this step (fast, |lambda| h > 1)
+  std::vector<ExpTerm> out_terms_, pot_terms_;
+  std::vector<int> out_count_, pot_count_;
+  std::vector<double> out_bound_, pot_bound_, out_fold_, pot_fold_, ytail_;
+  Eigen::MatrixXd Ymag_;  // (kMaxOrder + 1) x nw: magnitudes summed into each output coefficient
+  double shorter_ = std::numeric_limits<double>::infinity();
+  bool try_modal(FlowMethod method);
+  void expand_outputs_modal(const double* z, double h);
+  void modal_order(int m);  // output coefficients of order m from the Taylor modes
+  void expand_potentials_modal(const std::int8_t* sign);
+  void potentials_order(int m);
+  void finish_modal(int m);
+  bool refine_modal();
+  void evaluate_modal(double tau, double* z) const;
+
   // Per potential (pair-major): leak, watched output index, and drive under the current pattern.
   std::vector<double> mu_, delta_;
   std::vector<int> src_;

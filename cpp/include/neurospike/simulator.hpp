@@ -30,6 +30,7 @@ struct Options {
   long long max_jumps = std::numeric_limits<long long>::max();
   double state_bound = std::numeric_limits<double>::infinity();
   bool record = true;  // keep spikes and flow segments (needed to sample the arc afterwards)
+  FlowMethod flow = FlowMethod::Auto;  // see flow.hpp
 };
 
 // Columnar logs, appended as the arc grows; the caller may take and clear them.
@@ -121,7 +122,11 @@ class Simulator {
     std::size_t fi;
     double rest, guess;
     Enclosure enc;
+    const ExpTerm* terms;  // the fast modes' part of the function (modal path), nterms of them
+    int nterms;
+    double terms_bound;
   };
+  std::vector<ExpTerm> neg_terms_;  // an output's terms with its sign applied
   std::vector<double> poly_;
   std::vector<Candidate> cands_;
   SpikeLog spikes_;
@@ -133,6 +138,7 @@ class Simulator {
     double h = 0.0;
     bool to_final = false;  // ends exactly at t_final
     bool to_break = false;  // ends exactly at the next signal breakpoint
+    bool short_step = false;  // shortened for a zero at the start (Flow::shorter_step)
   };
   Termination advance(double t, const std::function<bool()>& interrupted);
   Step choose_step() const;

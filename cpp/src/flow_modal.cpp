@@ -1,0 +1,393 @@
+// The modal path of the flow (see FlowMethod): modes in closed form, event functions as Taylor
+// series of the slow modes plus exponentials of the fast ones.
+#include "neurospike/flow.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace neurospike {
+
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+// As in flow.cpp: the expansion's stopping rule, the significance of an output coefficient
+// against the magnitudes summed to form it, and the adequacy of a tail against its function.
+constexpr double kNegligible = 0x1p-57;
+constexpr double kSignificance = 64.0 * kEps;
+constexpr double kAdequate = 0x1p-50;
+// A fast mode's term smaller than this fraction of the magnitudes its event function is
+// formed from is not searched but added to the function's enclosure: it is far below the
+// function's own rounding (kSignificance), and it spares the search an exponential per test.
+constexpr double kFold = 0x1p-60;
+
+// |Re| + |Im|: an upper bound of |u| without a square root.
+inline double mag(std::complex<double> u) { return std::abs(u.real()) + std::abs(u.imag()); }
+
+// The term Re(K e^{lambda h tau}) as e^{r tau} (a cos(w tau) + b sin(w tau)), w >= 0.
+inline ExpTerm term(std::complex<double> K, std::complex<double> lambda, double h) {
+  ExpTerm t{lambda.real() * h, lambda.imag() * h, K.real(), -K.imag()};
+  if (t.w < 0.0) {
+    t.w = -t.w;
+    t.b = -t.b;
+  }
+  if (t.w == 0.0) t.b = 0.0;
+  return t;
+}
+
+}  // namespace
+
+bool Flow::try_modal(FlowMethod method) {
+  if (signals_) return false;
+  double mu_max = 0.0;
+  for (double m : mu_) mu_max = std::max(mu_max, m);
+  // Small plants gain only from fast modes that lengthen the step 4x: that needs the leaks
+  // below a quarter of the Taylor rate and |lambda| >= kFastGap mu_max somewhere (|lambda| <= ||A||).
+  // Cheap necessary conditions, so that the small plants of a sweep skip the decomposition.
+  if (method == FlowMethod::Auto && n_ < 8 &&
+      !(mu_max <= 0.25 / max_step_ && sys_->A.cwiseAbs().rowwise().sum().maxCoeff() >= kFastGap * mu_max))
+    return false;
+  std::shared_ptr<const ModalBasis> basis = sys_->modal_cache->get(sys_->A, mu_max);
+  if (!basis) return false;
+  const ModalBasis& mb = *basis;
+  const double step = mb.slow_rate > 0.0 ? 1.0 / mb.slow_rate : std::numeric_limits<double>::infinity();
+  // Where the Taylor path is as fast (small plants without fast modes), it is kept: exact to a
+  // few ulps, and bit for bit what it always gave.
+  const bool fast = std::any_of(mb.modes.begin(), mb.modes.end(), [](const Mode& m) { return m.fast; });
+  if (method == FlowMethod::Auto && !(n_ >= 8 || (fast && step >= 4.0 * max_step_))) return false;
+  modal_ = true;
+  mb_ = std::move(basis);
+  nm_ = static_cast<Eigen::Index>(mb_->modes.size());
+  max_step_ = step;
+  // The modal path runs in the caller's coordinates (the balancing is inside the basis), so
+  // the potentials are not scaled either.
+  scaled_ = false;
+  std::fill(sc_.begin(), sc_.end(), 1.0);
+  std::fill(isc_.begin(), isc_.end(), 1.0);
+  std::fill(xinv_.begin(), xinv_.end(), 1.0);
+  min_delta_ = std::numeric_limits<double>::infinity();
+  for (Eigen::Index k = 0; k < K_pairs_; ++k)
+    for (int l = 0; l < 2; ++l) {
+      delta_[static_cast<std::size_t>(2 * k + l)] = sys_->pairs[static_cast<std::size_t>(k)].delta[l];
+      min_delta_ = std::min(min_delta_, sys_->pairs[static_cast<std::size_t>(k)].delta[l]);
+    }
+  const std::size_t nm = static_cast<std::size_t>(nm_);
+  lam_.resize(nm);
+  rho1_.resize(nm);
+  max_rate_ = 0.0;
+  for (std::size_t j = 0; j < nm; ++j) {
+    lam_[j] = mb_->modes[j].lambda;
+    rho1_[j] = std::abs(lam_[j]);
+    max_rate_ = std::max(max_rate_, rho1_[j]);
+  }
+  // y_w = C_w V f: a pair's columns (V_a, V_b) carry phi = f_a + i f_b, and
+  // r_a f_a + r_b f_b = Re((r_a - i r_b) phi).
+  Eigen::MatrixXd Cw(nw_, n_);
+  for (Eigen::Index w = 0; w < nw_; ++w) Cw.row(w) = sys_->C.row(watched_[static_cast<std::size_t>(w)]);
+  const Eigen::MatrixXd CV = Cw * mb_->V;
+  Cm_.resize(nw_, nm_);
+  for (Eigen::Index w = 0; w < nw_; ++w)
+    for (std::size_t j = 0; j < nm; ++j) {
+      const Mode& md = mb_->modes[j];
+      Cm_(w, static_cast<Eigen::Index>(j)) =
+          md.pair ? std::complex<double>(CV(w, md.col), -CV(w, md.col + 1)) : std::complex<double>(CV(w, md.col), 0.0);
+    }
+  // A potential integrating Re(c phi e^{lambda t}) gains Re(c phi e^{lambda t} / (lambda + mu))
+  // plus a slow e^{-mu t} part: the fast modes' share of xi is in closed form, and the rest of
+  // xi has a Taylor series as slow as the leak.
+  const Eigen::Index P = 2 * K_pairs_;
+  Gq_.setZero(P, nm_);
+  for (Eigen::Index q = 0; q < P; ++q)
+    for (std::size_t j = 0; j < nm; ++j)
+      if (mb_->modes[j].fast)
+        Gq_(q, static_cast<Eigen::Index>(j)) =
+            Cm_(src_[static_cast<std::size_t>(q)], static_cast<Eigen::Index>(j)) /
+            (lam_[j] + mu_[static_cast<std::size_t>(q)]);
+  phi_.assign(nm, 0.0);
+  pw_.assign(nm, 0.0);
+  pa_.assign(nm, 0.0);
+  phi_eval_.assign(nm, 0.0);
+  phi_cache_.assign(nm, 0.0);
+  u_.assign(static_cast<std::size_t>(nw_) * nm, 0.0);
+  ua_.assign(static_cast<std::size_t>(nw_) * nm, 0.0);
+  x_cache_.assign(static_cast<std::size_t>(n_), 0.0);
+  f_eval_.setZero(n_);
+  exp_.assign(nm, 0);
+  out_terms_.assign(static_cast<std::size_t>(nw_) * nm, ExpTerm{});
+  pot_terms_.assign(static_cast<std::size_t>(P) * nm, ExpTerm{});
+  out_count_.assign(static_cast<std::size_t>(nw_), 0);
+  pot_count_.assign(static_cast<std::size_t>(P), 0);
+  out_bound_.assign(static_cast<std::size_t>(nw_), 0.0);
+  out_fold_.assign(static_cast<std::size_t>(nw_), 0.0);
+  ytail_.assign(static_cast<std::size_t>(nw_), 0.0);
+  pot_bound_.assign(static_cast<std::size_t>(P), 0.0);
+  pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
+  Ymag_.setZero(kMaxOrder + 1, nw_);
+  return true;
+}
+
+void Flow::expand_outputs_modal(const double* z, double h) {
+  h_ = h;
+  shorter_ = std::numeric_limits<double>::infinity();
+  const std::size_t nm = static_cast<std::size_t>(nm_);
+  // The modes at the start: those the last committed step ended with, if this is its state.
+  if (cache_valid_ && std::equal(z, z + n_, x_cache_.begin())) {
+    phi_ = phi_cache_;
+  } else {
+    f_eval_.noalias() = mb_->Vinv * Eigen::Map<const Eigen::VectorXd>(z, n_);
+    for (std::size_t j = 0; j < nm; ++j) {
+      const Mode& md = mb_->modes[j];
+      phi_[j] = {f_eval_[md.col], md.pair ? f_eval_[md.col + 1] : 0.0};
+    }
+  }
+  double* k0 = K_.data();
+  std::copy(z + n_, z + dim_, k0 + n_);
+  // This step's exponential modes: fast ones that the series of a step this long cannot carry.
+  for (std::size_t j = 0; j < nm; ++j) {
+    exp_[j] = mb_->modes[j].fast && rho1_[j] * h > 1.0;
+    pw_[j] = exp_[j] ? 0.0 : 1.0;
+    pa_[j] = exp_[j] ? 0.0 : 1.0;
+  }
+  double peak = 0.0;
+  for (Eigen::Index w = 0; w < nw_; ++w) {
+    const std::size_t wi = static_cast<std::size_t>(w);
+    std::complex<double>* u = u_.data() + wi * nm;
+    double* ua = ua_.data() + wi * nm;
+    double total = 0.0, slow_mag = 0.0, y0 = 0.0, fast0 = 0.0;
+    for (std::size_t j = 0; j < nm; ++j) {
+      u[j] = Cm_(w, static_cast<Eigen::Index>(j)) * phi_[j];
+      ua[j] = mag(u[j]);
+      total += ua[j];
+      if (exp_[j]) {
+        fast0 += u[j].real();
+      } else {
+        y0 += u[j].real();
+        slow_mag += ua[j];
+      }
+    }
+    Y_(0, w) = y0;
+    Ymag_(0, w) = slow_mag;
+    peak = std::max(peak, slow_mag);
+    int count = 0;
+    double bound = 0.0, fold = 0.0;
+    ExpTerm* terms = out_terms_.data() + wi * nm;
+    for (std::size_t j = 0; j < nm; ++j) {
+      if (!exp_[j]) continue;
+      if (ua[j] <= kFold * total) {
+        fold += ua[j];
+      } else {
+        terms[count++] = term(u[j], lam_[j], h);
+        bound += ua[j];
+      }
+    }
+    out_count_[wi] = count;
+    out_bound_[wi] = bound;
+    out_fold_[wi] = fold;
+    const double full = y0 + fast0;
+    if (std::abs(full) > kSignificance * total) {
+      sign_[wi] = full > 0 ? 1 : -1;
+      zero_order_[wi] = 0;
+    } else {
+      sign_[wi] = 0;
+      zero_order_[wi] = -1;
+      // At a zero the search divides the zero out of a polynomial, which the fast modes'
+      // exponentials are not: a step short enough to carry every mode in the series.
+      if (count > 0) shorter_ = std::min(shorter_, 1.0 / max_rate_);
+    }
+  }
+  if (shorter_ < h) return;
+  int m = 1;
+  for (; m <= kMaxOrder; ++m) {
+    modal_order(m);
+    double size = 0.0;
+    for (Eigen::Index w = 0; w < nw_; ++w) size = std::max(size, Ymag_(m, w));
+    peak = std::max(peak, size);
+    if (size <= kNegligible * peak) break;
+  }
+  order_x_ = std::min(m, kMaxOrder);
+  for (Eigen::Index w = 0; w < nw_; ++w) {
+    const std::size_t wi = static_cast<std::size_t>(w);
+    if (zero_order_[wi] == 0) continue;
+    for (int q = 1; q <= order_x_; ++q) {
+      const double c = Y_(q, w);
+      if (std::abs(c) > kSignificance * Ymag_(q, w)) {
+        sign_[wi] = c > 0 ? 1 : -1;
+        zero_order_[wi] = q;
+        break;
+      }
+    }
+  }
+}
+
+void Flow::modal_order(int m) {
+  const std::size_t nm = static_cast<std::size_t>(nm_);
+  const double hm = h_ * (1.0 / m);
+  for (std::size_t j = 0; j < nm; ++j) {
+    if (exp_[j]) continue;
+    pw_[j] *= lam_[j] * hm;
+    pa_[j] *= rho1_[j] * hm;
+  }
+  for (Eigen::Index w = 0; w < nw_; ++w) {
+    const std::size_t wi = static_cast<std::size_t>(w);
+    const std::complex<double>* u = u_.data() + wi * nm;
+    const double* ua = ua_.data() + wi * nm;
+    double y = 0.0, s = 0.0;
+    for (std::size_t j = 0; j < nm; ++j) {
+      y += u[j].real() * pw_[j].real() - u[j].imag() * pw_[j].imag();
+      s += ua[j] * pa_[j];
+    }
+    Y_(m, w) = y;
+    Ymag_(m, w) = s;
+  }
+}
+
+void Flow::expand_potentials_modal(const std::int8_t* sign) {
+  const std::size_t nm = static_cast<std::size_t>(nm_);
+  const Eigen::Index P = 2 * K_pairs_;
+  double* k0 = K_.data() + n_;
+  double peak = 0.0;
+  for (Eigen::Index q = 0; q < P; ++q) {
+    const std::size_t qi = static_cast<std::size_t>(q);
+    const std::int8_t s = sign[src_[qi]];
+    const double d = (q % 2 == 0) ? (s > 0 ? 1.0 : 0.0) : (s < 0 ? -1.0 : 0.0);
+    drive_[qi] = d;
+    int count = 0;
+    double bound = 0.0, fold = 0.0, fast0 = 0.0;
+    if (d != 0.0) {
+      const double scale = delta_[qi] + std::abs(k0[q]);
+      ExpTerm* terms = pot_terms_.data() + qi * nm;
+      for (std::size_t j = 0; j < nm; ++j) {
+        if (!exp_[j]) continue;
+        // xi's fast part Re(D e^{lambda t}); its threshold function delta - xi has -D.
+        const std::complex<double> D = d * Gq_(q, static_cast<Eigen::Index>(j)) * phi_[j];
+        fast0 += D.real();
+        const double a = mag(D);
+        if (a <= kFold * scale) {
+          fold += a;
+        } else {
+          terms[count++] = term(-D, lam_[j], h_);
+          bound += a;
+        }
+      }
+    }
+    pot_count_[qi] = count;
+    pot_bound_[qi] = bound;
+    pot_fold_[qi] = fold;
+    k0[q] -= fast0;  // the slow part's value at the start
+    peak = std::max(peak, std::abs(k0[q]));
+  }
+  int m = 1;
+  for (; m <= kMaxOrder; ++m) {
+    if (m > order_x_) {
+      modal_order(m);
+      order_x_ = m;
+    }
+    potentials_order(m);
+    double size = 0.0;
+    const double* cur = coeff(m) + n_;
+    for (Eigen::Index q = 0; q < P; ++q) size = std::max(size, std::abs(cur[q]));
+    peak = std::max(peak, size);
+    if (m >= order_x_ && size <= kNegligible * peak) break;
+  }
+  finish_modal(std::min(m, kMaxOrder));
+}
+
+void Flow::potentials_order(int m) {
+  const double hm = h_ * (1.0 / m);
+  const double* prev = coeff(m - 1) + n_;
+  double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_ + n_;
+  const double* Y = Y_.data();
+  for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
+    const std::size_t qi = static_cast<std::size_t>(q);
+    const double y = Y[static_cast<std::size_t>(src_[qi]) * (kMaxOrder + 1) + static_cast<std::size_t>(m - 1)];
+    cur[q] = hm * (-mu_[qi] * prev[q] + drive_[qi] * y);
+  }
+}
+
+void Flow::finish_modal(int p) {
+  order_ = p;
+  adequate_ = true;
+  const std::size_t nm = static_cast<std::size_t>(nm_);
+  // The series of a mode beyond order p: sum_{m>p} rho^m / m! <= rho^p / p! x / (1 - x) with
+  // x = rho / (p + 1) <= 1/2 (rho = |lambda| h <= 1 for every mode in the series).
+  double total = 0.0;
+  for (Eigen::Index w = 0; w < nw_; ++w) {
+    const std::size_t wi = static_cast<std::size_t>(w);
+    const double* ua = ua_.data() + wi * nm;
+    double t = 0.0;
+    for (std::size_t j = 0; j < nm; ++j) {
+      if (exp_[j]) continue;
+      const double x = rho1_[j] * h_ / (p + 1);
+      t += ua[j] * pa_[j] * x / (1.0 - x);
+    }
+    ytail_[wi] = t;
+    yrad_[wi] = t + out_fold_[wi];
+    total += yrad_[wi];
+  }
+  // Each potential's tail from its recurrence, as in finish_expansion.
+  const double hp = h_ / (p + 1);
+  const double* last = coeff(p) + n_;
+  for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
+    const std::size_t qi = static_cast<std::size_t>(q);
+    const std::size_t src = static_cast<std::size_t>(src_[qi]);
+    const bool driven = drive_[qi] != 0.0;
+    const double drive = driven ? std::abs(Y_(p, static_cast<Eigen::Index>(src))) + ytail_[src] : 0.0;
+    const double lm = hp * mu_[qi];
+    const double t = hp * (mu_[qi] * std::abs(last[q]) + drive) * (1.0 + 2.0 * lm) + pot_fold_[qi];
+    xi_tail_[qi] = t;
+    total += t;
+    if (driven && !(t <= kAdequate * delta_[qi])) adequate_ = false;
+  }
+  xi_tail_uniform_ = false;
+  tail_ = total;  // NaN or inf anywhere reaches it (see finite())
+  if (adequate_) adequate_ = outputs_adequate();
+}
+
+bool Flow::refine_modal() {
+  while (!adequate_) {
+    if (order_ >= kMaxOrder) return false;
+    const int m = order_ + 1;
+    modal_order(m);
+    order_x_ = m;
+    potentials_order(m);
+    finish_modal(m);
+  }
+  return true;
+}
+
+void Flow::evaluate_modal(double tau, double* z) const {
+  const std::size_t nm = static_cast<std::size_t>(nm_);
+  const double t = h_ * tau;
+  for (std::size_t j = 0; j < nm; ++j) {
+    const Mode& md = mb_->modes[j];
+    if (md.pair) {
+      const double e = std::exp(lam_[j].real() * t);
+      const double a = lam_[j].imag() * t;
+      phi_eval_[j] = phi_[j] * std::complex<double>(e * std::cos(a), e * std::sin(a));
+      f_eval_[md.col] = phi_eval_[j].real();
+      f_eval_[md.col + 1] = phi_eval_[j].imag();
+    } else {
+      phi_eval_[j] = phi_[j].real() * std::exp(lam_[j].real() * t);
+      f_eval_[md.col] = phi_eval_[j].real();
+    }
+  }
+  Eigen::Map<Eigen::VectorXd>(z, n_).noalias() = mb_->V * f_eval_;
+  for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
+    const std::size_t qi = static_cast<std::size_t>(q);
+    double v = coeff(order_)[n_ + q];
+    for (int m = order_ - 1; m >= 0; --m) v = v * tau + coeff(m)[n_ + q];
+    if (drive_[qi] != 0.0)
+      for (std::size_t j = 0; j < nm; ++j)
+        if (exp_[j]) v += drive_[qi] * (Gq_(q, static_cast<Eigen::Index>(j)) * phi_eval_[j]).real();
+    z[n_ + q] = v;
+  }
+}
+
+void Flow::remember(const double* z) {
+  if (!modal_) return;
+  std::copy(z, z + n_, x_cache_.begin());
+  phi_cache_ = phi_eval_;
+  cache_valid_ = true;
+}
+
+}  // namespace neurospike
