@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-.venv/bin/pybind11-stubgen neurospike_cpp --output-dir "$out" >/dev/null
+.venv/bin/pybind11-stubgen neurospike_cpp --enum-class-locations FlowMethod:neurospike_cpp --output-dir "$out" >/dev/null
 if [[ "${1:-}" == "--check" ]]; then
   if ! diff -u python/neurospike_cpp-stubs/__init__.pyi "$out/neurospike_cpp.pyi"; then
     echo "the stubs of neurospike_cpp are out of date: run tools/stubs.sh" >&2

@@ -87,8 +87,10 @@ Termination advance_released(Simulator& sim, double t) {
   });
 }
 
-Options make_options(double t_final, std::int64_t max_jumps, double state_bound, bool record) {
+Options make_options(double t_final, std::int64_t max_jumps, double state_bound, bool record,
+                     FlowMethod flow = FlowMethod::Auto) {
   Options o;
+  o.flow = flow;
   o.t_final = t_final;
   o.max_jumps = max_jumps;
   o.state_bound = state_bound;
@@ -118,7 +120,8 @@ py::tuple metric_names() {
 }
 
 py::tuple run_whole(const System& system, const DoubleArray& initial_state, const DoubleArray& initial_potentials,
-                    double t_final, std::int64_t max_jumps, double state_bound, bool record, double window_start) {
+                    double t_final, std::int64_t max_jumps, double state_bound, bool record, double window_start,
+                    FlowMethod flow) {
   // Arrays in and out by hand rather than through the Eigen casters, which wrap and copy
   // every argument and result through temporary NumPy arrays: on a short run that was a
   // third of the call.
@@ -131,7 +134,7 @@ py::tuple run_whole(const System& system, const DoubleArray& initial_state, cons
   const Eigen::VectorXd x0 = Eigen::Map<const Eigen::VectorXd>(initial_state.data(), initial_state.shape(0));
   const Eigen::MatrixXd xi0 =
       Eigen::Map<const RowMajor>(initial_potentials.data(), initial_potentials.shape(0), initial_potentials.shape(1));
-  Simulator sim(system, x0, xi0, make_options(t_final, max_jumps, state_bound, record), window_start);
+  Simulator sim(system, x0, xi0, make_options(t_final, max_jumps, state_bound, record, flow), window_start);
   const Termination term = advance_released(sim, t_final);
   const Eigen::VectorXd& z = sim.augmented_state();
   const py::ssize_t n = system.nstates(), K = system.npairs();
@@ -265,6 +268,15 @@ void bind_simulator(py::module_& m) {
       .value("INTERRUPTED", Termination::Interrupted, "interrupted (Ctrl-C); events so far kept")
       .finalize();
 
+  py::native_enum<FlowMethod>(m, "FlowMethod", "enum.Enum", "How the flow between events is computed.")
+      .value("AUTO", FlowMethod::Auto, "MODAL where it is exact and pays, else TAYLOR")
+      .value("TAYLOR", FlowMethod::Taylor,
+             "Taylor model of the augmented system, steps with h ||M||_inf <= 1")
+      .value("MODAL", FlowMethod::Modal,
+             "modal coordinates, every mode in closed form; steps set by the slow modes and the "
+             "leaks (needs a well-conditioned eigenvector basis and no disturbance or noise)")
+      .finalize();
+
   bind_metrics(m);
 
   py::class_<Simulator>(m, "Simulator", R"doc(
@@ -275,16 +287,18 @@ with signals) is the time since the current signal piece began.
 )doc")
       .def(py::init([](const System& system, const Eigen::VectorXd& initial_state,
                        const Eigen::MatrixXd& initial_potentials, double t_final, std::int64_t max_jumps,
-                       double state_bound, bool record, double window_start) {
+                       double state_bound, bool record, double window_start, FlowMethod flow) {
              return std::make_unique<Simulator>(system, initial_state, initial_potentials,
-                                                make_options(t_final, max_jumps, state_bound, record), window_start);
+                                                make_options(t_final, max_jumps, state_bound, record, flow),
+                                                window_start);
            }),
            py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"), py::kw_only(),
            py::arg("t_final"), py::arg("max_jumps"), py::arg("state_bound") = std::numeric_limits<double>::infinity(),
-           py::arg("record") = true, py::arg("window_start") = 0.0,
+           py::arg("record") = true, py::arg("window_start") = 0.0, py::arg("flow") = FlowMethod::Auto,
            "initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; "
            "state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and "
-           "flow segments; window_start begins the window of the steady-state metrics.")
+           "flow segments; window_start begins the window of the steady-state metrics; flow "
+           "chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply).")
       .def(
           "advance_to", [](Simulator& sim, double t) { return advance_released(sim, t); }, py::arg("t"),
           "Advance to min(t, t_final) or until the run terminates; returns the termination "
@@ -296,6 +310,9 @@ with signals) is the time since the current signal piece began.
            "Flow segment starts recorded since the last call, as a tuple of read-only arrays (time, "
            "z (S, dim), sign (S, watched)); clears them from the simulator.")
       .def_property_readonly("time", &Simulator::time, "Time reached.")
+      .def_property_readonly(
+          "flow", [](const Simulator& s) { return s.flow().modal() ? FlowMethod::Modal : FlowMethod::Taylor; },
+          "The flow method this run takes (MODAL or TAYLOR; AUTO resolved).")
       .def_property_readonly(
           "jumps", [](const Simulator& s) { return static_cast<std::int64_t>(s.jumps()); }, "Jumps so far.")
       .def_property_readonly(
@@ -319,7 +336,7 @@ with signals) is the time since the current signal piece began.
 
   m.def("run", &run_whole, py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
         py::arg("t_final"), py::arg("max_jumps"), py::arg("state_bound") = std::numeric_limits<double>::infinity(),
-        py::arg("record") = true, py::arg("window_start") = 0.0,
+        py::arg("record") = true, py::arg("window_start") = 0.0, py::arg("flow") = FlowMethod::Auto,
         "A whole run in one call, for short runs where crossing into Python costs as much as the "
         "run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination "
         "as an int code of Termination, time, state, potentials, Metrics, spikes as in "

@@ -11,7 +11,7 @@ of the flows, with a ``sample`` method).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -174,14 +174,25 @@ class FlowRecord:
                    np.ascontiguousarray(np.concatenate([r._sign for r in records], axis=0)))
 
 
+_FLOW_METHODS = {"auto": _cpp.FlowMethod.AUTO, "taylor": _cpp.FlowMethod.TAYLOR, "modal": _cpp.FlowMethod.MODAL}
+
+
+def flow_method(name: Any) -> str:
+    """``name`` checked as one of the engine's flow methods (ValueError otherwise)."""
+    if not isinstance(name, str) or name not in _FLOW_METHODS:
+        raise ValueError(f"flow must be one of {sorted(_FLOW_METHODS)}, got {name!r}")
+    return name
+
+
 def run(system: System, initial_state: np.ndarray, initial_potentials: np.ndarray, t_final: float, max_jumps: int,
-        state_bound: float, record: bool, window_start: float
+        state_bound: float, record: bool, window_start: float, flow: str = "auto"
         ) -> tuple[Termination, float, np.ndarray, np.ndarray, Metrics, SpikeLog, FlowRecord | None]:
     """A whole run in one engine call: (termination, t_end, state, potentials, metrics, spikes,
     flow record or None without ``record``)."""
     # Positional: keyword matching costs a microsecond here.
     code, t_end, state, potentials, metrics, sp, seg = _cpp.run(system, initial_state, initial_potentials, t_final,
-                                                                 max_jumps, state_bound, record, window_start)
+                                                                 max_jumps, state_bound, record, window_start,
+                                                                 _FLOW_METHODS[flow])
     spikes = SpikeLog(sp[0], sp[1], sp[2], sp[3], sp[4], system.nstates, system.npairs)
     return (_TERMINATIONS[code], t_end, state, potentials, metrics, spikes,
             None if seg is None else FlowRecord(system, *seg))
@@ -191,10 +202,12 @@ class Stepper:
     """The engine's incremental simulator: advance, then take the spikes and flows logged since."""
 
     def __init__(self, system: System, initial_state: np.ndarray, initial_potentials: np.ndarray, *,
-                 t_final: float, max_jumps: int, state_bound: float, record: bool, window_start: float) -> None:
+                 t_final: float, max_jumps: int, state_bound: float, record: bool, window_start: float,
+                 flow: str = "auto") -> None:
         self.system = system
         self._sim = _cpp.Simulator(system, initial_state, initial_potentials, t_final=t_final, max_jumps=max_jumps,
-                                   state_bound=state_bound, record=record, window_start=window_start)
+                                   state_bound=state_bound, record=record, window_start=window_start,
+                                   flow=_FLOW_METHODS[flow])
         self._n, self._K = system.nstates, system.npairs
 
     def advance_to(self, t: float) -> Termination:
@@ -211,6 +224,11 @@ class Stepper:
     def dim(self) -> int:
         """Length of the engine's augmented state."""
         return self._sim.dim
+
+    @property
+    def flow(self) -> str:
+        """The flow method the run takes: "modal" or "taylor"."""
+        return "modal" if self._sim.flow == _cpp.FlowMethod.MODAL else "taylor"
 
     @property
     def time(self) -> float:

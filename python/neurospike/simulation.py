@@ -115,7 +115,7 @@ class _Run:
     """The validated arguments of one run, shared by :class:`Simulator` and :func:`simulate`."""
 
     __slots__ = ("plant", "pairs", "t_final", "x0", "xi0", "max_jumps", "state_bound", "window_start",
-                 "disturbance", "noise", "E", "record", "system", "alpha", "inputs")
+                 "disturbance", "noise", "E", "record", "flow", "system", "alpha", "inputs")
     plant: Plant
     pairs: tuple[NeuronPair, ...]
     t_final: float
@@ -128,6 +128,7 @@ class _Run:
     noise: PiecewiseLinear | None
     E: np.ndarray | None
     record: bool
+    flow: str
     system: engine.System
     alpha: np.ndarray
     inputs: np.ndarray
@@ -164,7 +165,7 @@ def _initial_potentials(value: Any, K: int) -> np.ndarray:
 
 def _validate(plant: Any, pairs: Any, t_final: Any, initial_state: Any, initial_potentials: Any, max_jumps: Any,
               state_bound: Any, disturbance: Any, disturbance_matrix: Any, noise: Any, record_events: Any,
-              window_start: Any) -> _Run:
+              window_start: Any, flow: Any = "auto") -> _Run:
     run = _Run()
     run.plant = plant = as_plant(plant)
     run.pairs = pairs = _pairs(pairs)
@@ -190,6 +191,9 @@ def _validate(plant: Any, pairs: Any, t_final: Any, initial_state: Any, initial_
         run.alpha, run.inputs = _pair_arrays(pairs)
     run.disturbance, run.noise = disturbance, noise
     run.record = bool(record_events)
+    run.flow = engine.flow_method(flow)
+    if flow == "modal" and run.E is not None:
+        raise ValueError("flow='modal' does not take a disturbance or noise: use flow='auto' or 'taylor'")
     return run
 
 
@@ -215,9 +219,9 @@ class Simulator:
                  initial_potentials: Any = None, max_jumps: int = 10**7, state_bound: float = 1e150,
                  disturbance: PiecewiseLinear | None = None, disturbance_matrix: Any = None,
                  noise: PiecewiseLinear | None = None, record_events: bool = True,
-                 window_start: float | None = None) -> None:
+                 window_start: float | None = None, flow: str = "auto") -> None:
         run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
-                        disturbance, disturbance_matrix, noise, record_events, window_start)
+                        disturbance, disturbance_matrix, noise, record_events, window_start, flow)
         self._run = run
         self.plant, self.pairs, self.t_final = run.plant, run.pairs, run.t_final
         self.initial_state, self.initial_potentials = run.x0, run.xi0
@@ -225,7 +229,7 @@ class Simulator:
         self.record_events = run.record
         self._stepper = engine.Stepper(run.system, run.x0, run.xi0, t_final=run.t_final, max_jumps=run.max_jumps,
                                        state_bound=run.state_bound, record=run.record,
-                                       window_start=run.window_start)
+                                       window_start=run.window_start, flow=run.flow)
         self._spikes: list[SpikeLog] = []
         self._flows: list[FlowRecord] = []
         self.last_chunk: tuple[SpikeTrain, FlowRecord] | None = None
@@ -234,6 +238,11 @@ class Simulator:
     def time(self) -> float:
         """Time reached."""
         return float(self._stepper.time)
+
+    @property
+    def flow(self) -> str:
+        """How this run computes its flows: "modal" or "taylor" (``flow="auto"`` resolved)."""
+        return self._stepper.flow
 
     @property
     def jumps(self) -> int:
@@ -281,7 +290,7 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
              noise: PiecewiseLinear | None = None, record_events: bool = True, window_start: float | None = None,
              progress: bool | Callable[[float, float, int], None] = False, recording: Any = None,
              samples_per_flow: int = 16, rerun_options: dict | None = None,
-             chunks: int | None = None) -> SimulationResult:
+             chunks: int | None = None, flow: str = "auto") -> SimulationResult:
     """Simulate a plant in closed loop with spiking neuron pairs, with exact event timing.
 
     Flows are computed in closed form and every threshold crossing and output sign switch is
@@ -332,6 +341,16 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
     chunks : int, optional
         Number of chunks the horizon is cut into (default 1, or 200 with progress or
         recording). The result does not depend on it.
+    flow : {"auto", "taylor", "modal"}, default "auto"
+        How flows between events are computed; every choice is exact to machine precision.
+        "taylor": a Taylor model of the whole state, steps of at most ``1 / ||M||_inf`` (M the
+        closed loop's matrix). "modal": in the plant's eigenvector basis, every mode in closed
+        form, steps set by the slow modes and the leaks only; fast decaying modes (stiffness)
+        cost nothing, and a step costs O(n) per output instead of O(n^2). It needs a
+        diagonalisable A whose (balanced) eigenvector basis has a condition number below 1e4,
+        and no disturbance or noise (ValueError otherwise). "auto" takes "modal" where it
+        applies and pays (n >= 8, or fast modes that shorten the Taylor steps 4x), else
+        "taylor".
 
     Returns
     -------
@@ -361,13 +380,13 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         # One engine call for the whole run: on short runs each crossing into the engine
         # costs about as much as a hundred spikes.
         run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
-                        disturbance, disturbance_matrix, noise, record_events, window_start)
+                        disturbance, disturbance_matrix, noise, record_events, window_start, flow)
         return run.result(*engine.run(run.system, run.x0, run.xi0, run.t_final, run.max_jumps, run.state_bound,
-                                      run.record, run.window_start))
+                                      run.record, run.window_start, run.flow))
     sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
                     max_jumps=max_jumps, state_bound=state_bound, disturbance=disturbance,
                     disturbance_matrix=disturbance_matrix, noise=noise, record_events=record_events,
-                    window_start=window_start)
+                    window_start=window_start, flow=flow)
     streamer = None
     if recording is not None:
         streamer = RerunStreamer(recording, sim.plant, sim.pairs, t_final=sim.t_final,

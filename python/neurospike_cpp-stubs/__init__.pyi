@@ -13,7 +13,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['BatchOutcome', 'BatchResult', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'run', 'run_batch', 'run_sweep', 'sample_arc']
+__all__: list[str] = ['BatchOutcome', 'BatchResult', 'FlowMethod', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'run', 'run_batch', 'run_sweep', 'sample_arc']
 class NeuronPair:
     """
     A pair of leaky integrate-and-fire neurons on one output and one input of the plant.
@@ -144,6 +144,16 @@ class Termination(enum.Enum):
     @classmethod
     def __new__(cls, value):
         ...
+class FlowMethod(enum.Enum):
+    """
+    How the flow between events is computed.
+    """
+    AUTO: typing.ClassVar[FlowMethod]
+    MODAL: typing.ClassVar[FlowMethod]
+    TAYLOR: typing.ClassVar[FlowMethod]
+    @classmethod
+    def __new__(cls, value):
+        ...
 class Metrics:
     """
     Running summaries of a run, kept whatever `record` says (read-only).
@@ -228,9 +238,9 @@ class Simulator:
     The augmented state is z = [x; xi (pair-major, neuron 1 then 2); c] where c (present only
     with signals) is the time since the current signal piece began.
     """
-    def __init__(self, system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], *, t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+    def __init__(self, system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], *, t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO) -> None:
         """
-        initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and flow segments; window_start begins the window of the steady-state metrics.
+        initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and flow segments; window_start begins the window of the steady-state metrics; flow chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply).
         """
     def advance_to(self, t: typing.SupportsFloat | typing.SupportsIndex) -> Termination:
         """
@@ -253,6 +263,11 @@ class Simulator:
     def dim(self) -> int:
         """
         Length of the augmented state z.
+        """
+    @property
+    def flow(self) -> FlowMethod:
+        """
+        The flow method this run takes (MODAL or TAYLOR; AUTO resolved).
         """
     @property
     def jumps(self) -> int:
@@ -461,7 +476,7 @@ class RandomSignal:
         """
         Second seed word (0 disturbance, 1 noise).
         """
-def run(system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple:
+def run(system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO) -> tuple:
     """
     A whole run in one call, for short runs where crossing into Python costs as much as the run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination as an int code of Termination, time, state, potentials, Metrics, spikes as in Simulator.take_spikes, segments as in Simulator.take_segments or None without record). Positional arguments are accepted (keyword matching costs a microsecond here). Releases the GIL; Ctrl-C stops with INTERRUPTED.
     """

@@ -713,13 +713,16 @@ kind = sys.argv[1]
 if kind == "paper":  # ~1e6 spikes/s, none recorded
     args = (ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), 1e9, [20.0])
     kw = dict(max_jumps=10**15, record_events=False)
-elif kind == "stiff":  # ~2e6 steps/s, a few hundred spikes per second, recorded
+elif kind in ("stiff", "stiff-modal"):
     T = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
     Ti = np.linalg.inv(T)
     A = T @ np.diag([-1e-3, -1.0, -1e4]) @ Ti
     args = (ns.Plant(A, [[1.0], [0.5], [0.2]], [[1.0, -0.3, 0.2]]), ns.NeuronPair(alpha=0.05, mu=0.5, delta=0.002),
             1e6, [1.0, 2.0, -3.0])
-    kw = {}
+    # Taylor: ~2e6 steps/s, a few hundred spikes per second, recorded. Modal: ~1e6 spikes/s.
+    kw = dict(flow="taylor") if kind == "stiff" else dict(record_events=False, max_jumps=10**15)
+    if kind == "stiff-modal":
+        args = args[:2] + (1e12,) + args[3:]
 elif kind == "stiff-leak":  # a leak of 1e8: 1e11 steps to t_final, no spike
     args = (ns.Plant([[-1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=1e8, delta=0.1), 1e3, [1.0])
     kw = {}
@@ -735,7 +738,7 @@ print(json.dumps(out), flush=True)
 '''
 
 
-@pytest.mark.parametrize("kind", ["paper", "stiff", "stiff-leak"])
+@pytest.mark.parametrize("kind", ["paper", "stiff", "stiff-modal", "stiff-leak"])
 def test_ctrl_c_stops_a_long_run_and_keeps_the_events(kind):
     with subprocess.Popen([PY, "-c", SIGINT_CHILD, kind], stdout=subprocess.PIPE,
                           stderr=subprocess.PIPE, text=True) as p:
