@@ -78,14 +78,33 @@ def _spikes_of(res) -> "peers.Spikes":
                         np.asarray(res.spikes.neuron, int))
 
 
-def measure(key: str, build, *, with_peers: bool, with_reference: bool, repeats: int, full: bool = False) -> dict:
+TAYLOR_BUDGET = 5.0  # seconds a Taylor-path run may take (stiff plants: ~30 ms per spike at 1e6)
+
+
+def measure(key: str, build, *, with_peers: bool, with_reference: bool, repeats: int, full: bool = False,
+            with_taylor: bool = True) -> dict:
     plant, pairs, x0, t_final = build()
     A, B, C = plant.A, plant.B, plant.C
     row = {"plant": key, "n": plant.nstates, "spread": _stiffness(plant)}
+    # The first run of a plant also decomposes it (the modal basis is kept for its later runs).
+    t0 = time.perf_counter()
+    ns.simulate(plant, pairs, 1e-9 * t_final, x0)
+    row["setup"] = time.perf_counter() - t0
     t_ns, res = _median_time(lambda: ns.simulate(plant, pairs, t_final, x0), repeats)
     got = _spikes_of(res)
     row["spikes"] = len(got)
     row["ns"] = t_ns / max(len(got), 1)
+    sim = ns.Simulator(plant, pairs, t_final, x0)
+    sim.advance_to(t_final)
+    row["flow"] = sim.flow
+    row["steps"] = sim.steps / max(len(got), 1)
+    if with_taylor and row["flow"] == "modal":
+        # The Taylor path on the same plant, where it finishes in reasonable time.
+        # Its steps obey h ||A||_inf <= 1; about 0.3 us a step at n = 4, growing like n^2.
+        steps = np.abs(A).sum(axis=1).max() * t_final + 5 * len(got)
+        if steps * 2e-8 * max(16.0, plant.nstates ** 2 / 16) <= TAYLOR_BUDGET:
+            t_tay, res_t = _median_time(lambda: ns.simulate(plant, pairs, t_final, x0, flow="taylor"), repeats)
+            row["taylor"] = t_tay / max(len(res_t.spikes), 1)
     stiff = row["spread"] > 1e3
     row["method"] = "Radau" if stiff else "DOP853"
     dpairs = _pairs_as_dicts(pairs)
@@ -138,11 +157,14 @@ def _fmt_err(e: float | None) -> str:
 
 
 def table(rows: list) -> str:
-    head = "| plant | n | spread | spikes | neurospike /spike | err | scipy | scipy /spike | err | ratio |"
-    lines = [head, "|" + "---|" * 10]
+    head = ("| plant | n | spread | spikes | flow | steps /spike | neurospike /spike | taylor /spike | setup | err | "
+            "scipy | scipy /spike | err | ratio |")
+    lines = [head, "|" + "---|" * 14]
     for r in rows:
         ratio = r["scipy"] / r["ns"] if "scipy" in r else None
-        lines.append(f"| {r['plant']} | {r['n']} | {r['spread']:.0e} | {r['spikes']} | {_fmt_time(r['ns'])} | "
+        taylor = _fmt_time(r["ns"]) if r["flow"] == "taylor" else _fmt_time(r.get("taylor"))
+        lines.append(f"| {r['plant']} | {r['n']} | {r['spread']:.0e} | {r['spikes']} | {r['flow']} | "
+                     f"{r['steps']:.3g} | {_fmt_time(r['ns'])} | {taylor} | {_fmt_time(r['setup'])} | "
                      f"{_fmt_err(r.get('ns_err'))} | {r['method']} | {_fmt_time(r.get('scipy'))} | "
                      f"{_fmt_err(r.get('scipy_err'))} | {'-' if ratio is None else f'{ratio:.3g}x'} |")
     return "\n".join(lines)

@@ -20,6 +20,9 @@ constexpr double kAdequate = 0x1p-50;
 // formed from is not searched but added to the function's enclosure: it is far below the
 // function's own rounding (kSignificance), and it spares the search an exponential per test.
 constexpr double kFold = 0x1p-60;
+// From this dimension the Taylor path's O(n^2) per order costs more than twice the modal
+// path's O(n) per mode and O(n^2) per step (random stable plants: 1.9x at n = 32, 4.5x at 64).
+constexpr Eigen::Index kModalDimension = 32;
 
 // |Re| + |Im|: an upper bound of |u| without a square root.
 inline double mag(std::complex<double> u) { return std::abs(u.real()) + std::abs(u.imag()); }
@@ -44,17 +47,18 @@ bool Flow::try_modal(FlowMethod method) {
   // Small plants gain only from fast modes that lengthen the step 4x: that needs the leaks
   // below a quarter of the Taylor rate and |lambda| >= kFastGap mu_max somewhere (|lambda| <= ||A||).
   // Cheap necessary conditions, so that the small plants of a sweep skip the decomposition.
-  if (method == FlowMethod::Auto && n_ < 8 &&
+  if (method == FlowMethod::Auto && n_ < kModalDimension &&
       !(mu_max <= 0.25 / max_step_ && sys_->A.cwiseAbs().rowwise().sum().maxCoeff() >= kFastGap * mu_max))
     return false;
   std::shared_ptr<const ModalBasis> basis = sys_->modal_cache->get(sys_->A, mu_max);
   if (!basis) return false;
   const ModalBasis& mb = *basis;
   const double step = mb.slow_rate > 0.0 ? 1.0 / mb.slow_rate : std::numeric_limits<double>::infinity();
-  // Where the Taylor path is as fast (small plants without fast modes), it is kept: exact to a
-  // few ulps, and bit for bit what it always gave.
+  // The modal model of the flow is exact to about cond(V) ulps, the Taylor model to a few: below
+  // kModalDimension states and without fast modes that lengthen the step 4x, the modal path
+  // gains 2x at most, and the Taylor path is kept (bit for bit what it always gave).
   const bool fast = std::any_of(mb.modes.begin(), mb.modes.end(), [](const Mode& m) { return m.fast; });
-  if (method == FlowMethod::Auto && !(n_ >= 8 || (fast && step >= 4.0 * max_step_))) return false;
+  if (method == FlowMethod::Auto && !(n_ >= kModalDimension || (fast && step >= 4.0 * max_step_))) return false;
   modal_ = true;
   mb_ = std::move(basis);
   nm_ = static_cast<Eigen::Index>(mb_->modes.size());
@@ -123,6 +127,13 @@ bool Flow::try_modal(FlowMethod method) {
   pot_bound_.assign(static_cast<std::size_t>(P), 0.0);
   pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
   Ymag_.setZero(kMaxOrder + 1, nw_);
+  const Eigen::MatrixXd VB = mb_->Vinv * sys_->B;
+  VinvB_.resize(nm_, VB.cols());
+  for (std::size_t j = 0; j < nm; ++j) {
+    const Mode& md = mb_->modes[j];
+    for (Eigen::Index c = 0; c < VB.cols(); ++c)
+      VinvB_(static_cast<Eigen::Index>(j), c) = {VB(md.col, c), md.pair ? VB(md.col + 1, c) : 0.0};
+  }
   return true;
 }
 
@@ -381,6 +392,15 @@ void Flow::evaluate_modal(double tau, double* z) const {
         if (exp_[j]) v += drive_[qi] * (Gq_(q, static_cast<Eigen::Index>(j)) * phi_eval_[j]).real();
     z[n_ + q] = v;
   }
+}
+
+void Flow::after_kick(const double* z, int input, double kick) {
+  if (!kick_ok_) {
+    cache_valid_ = false;
+    return;
+  }
+  for (Eigen::Index j = 0; j < nm_; ++j) phi_cache_[static_cast<std::size_t>(j)] += kick * VinvB_(j, input);
+  std::copy(z, z + n_, x_cache_.begin());
 }
 
 void Flow::remember(const double* z) {

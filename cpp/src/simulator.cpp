@@ -229,7 +229,9 @@ bool Simulator::fire_ready() {
       // Eq. (JumpMap): neuron 1 kicks by -B alpha_1, neuron 2 by +B alpha_2; only the firing
       // potential resets.
       const double kick = (l == 0) ? -p.alpha[0] : p.alpha[1];
+      flow_.before_kick(z_.data());
       for (Eigen::Index r = 0; r < n; ++r) z_[r] += kick * sys_.B(r, p.input);
+      flow_.after_kick(z_.data(), p.input, kick);
       z_[i] = 0.0;
       ++j_;
       ++metrics_.spikes;

@@ -239,6 +239,10 @@ class Stepper:
         return self._sim.jumps
 
     @property
+    def steps(self) -> int:
+        return self._sim.steps
+
+    @property
     def termination(self) -> Termination:
         return self._sim.termination
 

@@ -250,6 +250,11 @@ class Simulator:
         return int(self._stepper.jumps)
 
     @property
+    def steps(self) -> int:
+        """Flow steps taken so far (each one expansion of the flow and one event search)."""
+        return int(self._stepper.steps)
+
+    @property
     def termination(self) -> Termination:
         """Why the run stopped, or ``Termination.RUNNING``."""
         return self._stepper.termination
@@ -346,11 +351,12 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         "taylor": a Taylor model of the whole state, steps of at most ``1 / ||M||_inf`` (M the
         closed loop's matrix). "modal": in the plant's eigenvector basis, every mode in closed
         form, steps set by the slow modes and the leaks only; fast decaying modes (stiffness)
-        cost nothing, and a step costs O(n) per output instead of O(n^2). It needs a
-        diagonalisable A whose (balanced) eigenvector basis has a condition number below 1e4,
-        and no disturbance or noise (ValueError otherwise). "auto" takes "modal" where it
-        applies and pays (n >= 8, or fast modes that shorten the Taylor steps 4x), else
-        "taylor".
+        cost nothing, and a step costs O(n) per output and order instead of O(n^2). It needs a
+        diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4,
+        and no disturbance or noise (ValueError otherwise); its results are exact to about
+        cond(V) ulps, the Taylor path's to a few. "auto" takes "modal" where it applies and
+        pays (n >= 32, or fast modes that make the steps 4x longer), else "taylor";
+        :attr:`Simulator.flow` tells which.
 
     Returns
     -------

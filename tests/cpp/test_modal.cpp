@@ -273,4 +273,7 @@ TEST(ModalFlow, ModalIsRefusedWhereItDoesNotApply) {
   // Small plants without fast modes keep the Taylor path under Auto.
   EXPECT_FALSE(Flow(stiff_plant({1.0, -1.0, -2.0}, 3), FlowMethod::Auto).modal());
   EXPECT_TRUE(Flow(stiff_plant({1.0, -1.0, -1e3, -1e6}, 3), FlowMethod::Auto).modal());
+  // Non-stiff plants take it from 32 states, where it costs half the Taylor path or less.
+  EXPECT_FALSE(Flow(random_plant(16, 1, 5), FlowMethod::Auto).modal());
+  EXPECT_TRUE(Flow(random_plant(32, 1, 5), FlowMethod::Auto).modal());
 }

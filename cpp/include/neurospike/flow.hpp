@@ -21,7 +21,8 @@ namespace neurospike {
 // of the modes slower than 1/h plus the fast modes' decaying exponentials, so that the step
 // is set by the slow modes and the leaks alone, and a step costs O(modes) per event function
 // instead of O(n^2) per order. Auto: Modal where it is exact (a basis conditioned better than
-// kMaxModalCondition, no exogenous signals) and pays (n >= 8, or steps at least 4x longer).
+// kMaxModalCondition, no exogenous signals) and pays (n >= 32, or fast modes that make the steps
+// at least 4x longer).
 enum class FlowMethod : int { Auto = 0, Taylor = 1, Modal = 2 };
 
 // Layout of the augmented state z used by the engine:
@@ -109,6 +110,12 @@ class Flow {
   // keeps the modes it evaluated, so that the next step starts from them exactly instead of
   // projecting z again (a projection costs a few ulps of the state each time).
   void remember(const double* z);
+  // Around a jump x += kick B[:, input]: the modes kept by remember() follow it by the kick's
+  // own projection (exact columns V^-1 B, formed once), so the state is not projected again.
+  void before_kick(const double* z) {
+    kick_ok_ = modal_ && cache_valid_ && std::equal(z, z + n_, x_cache_.begin());
+  }
+  void after_kick(const double* z, int input, double kick);
 
   // Modal path, after expand_outputs: where an output starts at a zero (a switch) while fast
   // modes still move it, the step must be short enough for every mode to be in the Taylor
@@ -229,7 +236,8 @@ class Flow {
   std::vector<double> pa_;  // |lambda h|^m / m! per mode, the magnitude of pw_
   std::vector<double> ua_;  // |Re| + |Im| of u_, nw x modes: a bound of each term's size
   std::vector<double> x_cache_;
-  bool cache_valid_ = false;
+  bool cache_valid_ = false, kick_ok_ = false;
+  Eigen::MatrixXcd VinvB_;  // modes x inputs: the projection of each kick direction
   mutable Eigen::VectorXd f_eval_;
   std::vector<char> exp_;  // per mode: an exponential term on this step (fast, |lambda| h > 1)
   std::vector<ExpTerm> out_terms_, pot_terms_;
