@@ -1,0 +1,571 @@
+"""Independent high-precision reference for diagonalisable plants (modal mpmath oracle).
+
+A second oracle, independent of ``reference.py`` and of neurospike: it does not
+import either and does not use numpy.  It simulates the same hybrid closed loop
+(plant x' = A x, outputs y = C x, K neuron pairs with leaky potentials and
+threshold jumps), without disturbance or noise signals, for plants whose A is
+diagonalisable.  Its cost does not depend on the stiffness of A: there is no
+time grid, the flow is evaluated in closed form.
+
+How it works
+------------
+* Modes.  A = V diag(lambda) V^-1 is computed once with ``mpmath.eig`` at
+  dps + 20 digits; the residual ||A V - V diag(lambda)|| and the condition
+  number ||V|| ||V^-1|| are checked (ValueError for a defective or
+  ill-conditioned A).  The state is kept in modal coordinates z = V^-1 x
+  (complex); a kick -/+ alpha B[:, i] is the kick -/+ alpha V^-1 B[:, i].
+* Closed-form flow.  Between events z_j(s) = z_j e^{lambda_j s}, so a watched
+  output is y_o(s) = sum_j c_j e^{lambda_j s}, c_j = (C V)_oj z_j.  With the
+  sign sigma_o of y_o fixed, the driven potential (neuron 1 if sigma_o = +1,
+  neuron 2 if -1) is
+      xi(s) = e^{-mu s} (xi0 - sum_j d_j) + sum_j d_j e^{lambda_j s},
+      d_j = sigma_o c_j / (lambda_j + mu),
+  (a resonant mode, lambda_j + mu = 0 to working precision, contributes
+  sigma_o c_j s e^{-mu s} instead; a nearly resonant one, whose cancellation
+  would cost more than a quarter of the digits, is rejected with ValueError),
+  and an undriven one is xi0 e^{-mu s}.  Every event function -- a potential
+  minus its threshold, or -sigma_o y_o for a sign change -- is therefore an
+  exponential sum f(s) = Re sum_t a_t s^{k_t} e^{b_t s}, k_t in {0, 1}.
+* Event detection that cannot miss events.  The piece [t_k, t_final] is walked
+  with an adaptive step: a step [a, b] that cannot be certified is halved, a
+  certified step without event doubles the next one (a geometric walk, which
+  resolves the e^{-1e6 s} transients just after a kick in a few dozen steps).
+  On [a, b] the bound
+      sup |f^(m)| <= B_m = sum_t |a_t| |b_t^m s^k|' max(e^{Re b_t a}, e^{Re b_t b})
+  (|b_t|^m for k = 0, |b_t|^m b + m |b_t|^{m-1} for k = 1) is rigorous, and the
+  step is certified, as in reference.py, when one of
+      (1) f(a) < 0 and |f(a)| > L B_1       -> f < 0 on the whole step,
+      (2) |f'(a)| > L B_2                   -> f strictly monotone,
+      (3) |f''(a)| > L B_3                  -> at most one interior extremum,
+                                               located (root of f') and its
+                                               value checked (tangential
+                                               approaches to a threshold)
+  holds (each with a margin for the rounding of the left-hand side).  The
+  first zero in a certified step is unique in a monotone bracket and is found
+  by safeguarded Newton/bisection to full precision.
+* Jumps, simultaneity, signs: as in reference.py.  At an event instant every
+  neuron whose potential is at/above its threshold (within 10^-(dps-10))
+  fires, in pair order, neuron 1 before 2; x+ = x -/+ B[:, input] alpha,
+  potential reset to 0.  The signs of the watched outputs are then recomputed
+  from the post-jump state by the first non-zero time derivative
+  y^(m)(0) = sum_j c_j lambda_j^m ("the sign just after the instant").
+
+Public functions: :func:`reference_spikes` (spike list) and
+:func:`reference_simulate` (spikes with states and potentials around each
+jump, plus the final state), with the signatures of reference.py minus the
+signals E, v, w and the grid factor hfac.
+"""
+
+import mpmath
+from mpmath import mp, mpc, mpf
+
+__all__ = ["reference_spikes", "reference_simulate"]
+
+_TH = 0  # event function kind: potential reaches its threshold
+_Y = 1  # event function kind: watched output changes sign
+_UNCERTIFIED = object()
+
+
+def _mpf(a):
+    if isinstance(a, (str, mpmath.mpf, int)):
+        return mpf(a)
+    return mpf(float(a))
+
+
+def _matrix(X, name):
+    rows = [list(r) if hasattr(r, "__iter__") else [r] for r in X]
+    out = [[_mpf(a) for a in r] for r in rows]
+    if not out or any(len(r) != len(out[0]) for r in out):
+        raise ValueError(f"{name} must be a non-empty rectangular matrix")
+    return out
+
+
+def _pair2(val):
+    if hasattr(val, "__iter__") and not isinstance(val, str):
+        vals = list(val)
+        if len(vals) != 2:
+            raise ValueError("neuron parameters must be scalars or 2-tuples")
+        return _mpf(vals[0]), _mpf(vals[1])
+    return _mpf(val), _mpf(val)
+
+
+def _modes(A, dps):
+    """(lambda, V, V^-1) of A as lists of mpc at the current precision.
+
+    The decomposition is computed with 20 guard digits and checked; a
+    defective or ill-conditioned A raises ValueError.
+    """
+    n = len(A)
+    with mp.workdps(dps + 20):
+        M = mpmath.matrix(A)
+        try:
+            E, ER = mpmath.eig(M)
+        except Exception as exc:  # mpmath raises RuntimeError/ZeroDivisionError
+            raise ValueError(f"reference_modal: eigen-decomposition failed ({exc})")
+        lam = [mpc(e) for e in E]
+        V = mpmath.matrix(n, n)
+        for j in range(n):  # unit columns, so that cond(V) means something
+            nrm = mpmath.sqrt(mpmath.fsum(abs(ER[i, j]) ** 2 for i in range(n)))
+            if nrm == 0:
+                raise ValueError("reference_modal: A is defective (zero eigenvector)")
+            for i in range(n):
+                V[i, j] = mpc(ER[i, j]) / nrm
+        try:
+            Vi = mpmath.inverse(V)
+        except ZeroDivisionError:
+            raise ValueError("reference_modal: A is defective (singular eigenvector matrix)")
+        cond = mpmath.mnorm(V, 1) * mpmath.mnorm(Vi, 1)
+        if not mpmath.isfinite(cond) or cond > mpf(10) ** ((dps - 10) // 3):
+            raise ValueError(
+                f"reference_modal: A is defective or ill-conditioned for "
+                f"diagonalisation (cond(V) = {mpmath.nstr(cond, 3)} at dps={dps}); "
+                f"raise dps or use reference.py")
+        R = M * V - V * mpmath.diag(lam)
+        scale = max(mpmath.mnorm(M, 1), mpf(1)) * mpmath.mnorm(V, 1)
+        res = mpmath.mnorm(R, 1) / scale
+        if res > mpf(10) ** (-(dps + 5)):
+            raise ValueError(f"reference_modal: inaccurate eigen-decomposition "
+                             f"(relative residual {mpmath.nstr(res, 3)})")
+        I = mpmath.eye(n)
+        if mpmath.mnorm(Vi * V - I, 1) > mpf(10) ** (-(dps + 5)):
+            raise ValueError("reference_modal: inaccurate inverse of the eigenvector matrix")
+        out = ([mpc(a) for a in lam],
+               [[mpc(V[i, j]) for j in range(n)] for i in range(n)],
+               [[mpc(Vi[i, j]) for j in range(n)] for i in range(n)])
+    # round to the working precision
+    return ([+a for a in out[0]], [[+a for a in r] for r in out[1]],
+            [[+a for a in r] for r in out[2]])
+
+
+class _Func:
+    """Event function f(s) = Re sum_t a_t s^{k_t} e^{b_t s} (b_t from a table)."""
+
+    __slots__ = ("kind", "tag", "c", "coef", "idx", "k", "acoef")
+
+    def __init__(self, kind, tag, c, terms):
+        self.kind, self.tag, self.c = kind, tag, c
+        terms = [t for t in terms if t[0] != 0]
+        self.coef = [t[0] for t in terms]
+        self.idx = [t[1] for t in terms]
+        self.k = [t[2] for t in terms]
+        self.acoef = [abs(a) for a in self.coef]
+
+
+class _Sim:
+    def __init__(self, A, B, C, pairs, x0, t_final, xi0, max_spikes, t_start, dps):
+        self.A = _matrix(A, "A")
+        self.B = _matrix(B, "B")
+        self.C = _matrix(C, "C")
+        n = len(self.A)
+        if len(self.A[0]) != n or len(self.B) != n or len(self.C[0]) != n:
+            raise ValueError("inconsistent plant dimensions")
+        self.n, self.m, self.p = n, len(self.B[0]), len(self.C)
+        self.pairs = []
+        for pr in pairs:
+            self.pairs.append(dict(alpha=_pair2(pr["alpha"]), mu=_pair2(pr["mu"]),
+                                   delta=_pair2(pr["delta"]),
+                                   output=int(pr.get("output", 0)),
+                                   input=int(pr.get("input", 0))))
+        self.K = len(self.pairs)
+        for pr in self.pairs:
+            if not (0 <= pr["output"] < self.p and 0 <= pr["input"] < self.m):
+                raise ValueError("pair output/input index out of range")
+        self.watched = sorted({pr["output"] for pr in self.pairs})
+        self.x0 = [_mpf(a) for a in x0]
+        if len(self.x0) != n:
+            raise ValueError("x0 has the wrong length")
+        if xi0 is None:
+            self.xi0 = [mpf(0)] * (2 * self.K)
+        else:
+            self.xi0 = [_mpf(a) for row in xi0 for a in row]
+            if len(self.xi0) != 2 * self.K:
+                raise ValueError("xi0 must be K x 2")
+        self.t_final = _mpf(t_final)
+        self.t_start = _mpf(t_start)
+        if self.t_final < self.t_start:
+            raise ValueError("t_final must be >= t_start")
+        self.max_spikes = max_spikes
+        self.tol = mpf(10) ** (-(dps - 10))
+        self.eps = mpf(10) ** (-(dps - 6))  # rounding margin of evaluated sums
+        self.margin = 1 + mpf(10) ** (-(dps - 12))  # relative margin of the bounds
+
+        lam, V, Vi = _modes(self.A, dps)
+        self.lam, self.V, self.Vi = lam, V, Vi
+        # outputs and kicks in modal coordinates
+        self.W = [[mpmath.fsum(self.C[o][i] * V[i][j] for i in range(n))
+                   for j in range(n)] for o in range(self.p)]
+        self.Bm = [[mpmath.fsum(Vi[j][i] * self.B[i][col] for i in range(n))
+                    for j in range(n)] for col in range(self.m)]
+        # table of exponents: the modes, 0 (thresholds), -mu of every neuron
+        self.expo = list(lam) + [mpc(0)]
+        self.i_zero = n
+        self.i_mu = {}
+        for pr in self.pairs:
+            for mu in pr["mu"]:
+                if mu not in self.i_mu:
+                    self.i_mu[mu] = len(self.expo)
+                    self.expo.append(mpc(-mu))
+        self.apow = [[abs(b) ** m for m in range(4)] for b in self.expo]
+        self.pow = [[b ** m for m in range(4)] for b in self.expo]
+        # resonance lambda_j + mu = 0: the s e^{-mu s} form, or rejection
+        self.resonant = {}
+        res_tol = mpf(10) ** (-(dps - 10))
+        near_tol = mpf(10) ** (-(dps // 4))
+        for mu in self.i_mu:
+            for j, lj in enumerate(lam):
+                gap = abs(lj + mu)
+                scale = max(mpf(1), abs(mu), abs(lj))
+                if gap <= res_tol * scale:
+                    self.resonant[(mu, j)] = True
+                elif gap < near_tol * scale:
+                    raise ValueError(
+                        f"reference_modal: eigenvalue {mpmath.nstr(lj, 8)} is nearly "
+                        f"resonant with a leak -mu = {mpmath.nstr(-mu, 8)} "
+                        f"(|lambda + mu| = {mpmath.nstr(gap, 3)}); raise dps")
+        self._excache = {}
+        self.stats = dict(steps=0, halvings=0, extremum_checks=0, sign_switches=0,
+                          pieces=0, evaluations=0)
+
+    # ------------------------------------------------------------ modal tools
+    def _x(self, z):
+        return [mpmath.fsum(self.V[i][j] * z[j] for j in range(self.n)).real
+                for i in range(self.n)]
+
+    def _ex(self, s):
+        """e^{b s} for every exponent of the table (small cache)."""
+        e = self._excache.get(s)
+        if e is None:
+            if len(self._excache) > 16:
+                self._excache.clear()
+            e = self._excache[s] = [mpmath.exp(b * s) for b in self.expo]
+        return e
+
+    def _val(self, F, m, s, ex):
+        """(f^(m)(s), bound of its rounding error)."""
+        self.stats["evaluations"] += 1
+        acc = mpc(0)
+        mag = mpf(0)
+        pw = self.pow
+        for a, i, k in zip(F.coef, F.idx, F.k):
+            if k == 0:
+                g = pw[i][m]
+            else:
+                g = pw[i][m] * s + (m * pw[i][m - 1] if m else 0)
+            term = a * g * ex[i]
+            acc += term
+            mag += abs(term)
+        return acc.real, self.eps * mag
+
+    def _bound(self, F, m, b, mx):
+        """sup over [a, b] of |f^(m)| (mx[i] = max(|e^{b_i a}|, |e^{b_i b}|))."""
+        acc = mpf(0)
+        ap = self.apow
+        for aa, i, k in zip(F.acoef, F.idx, F.k):
+            if k == 0:
+                g = ap[i][m]
+            else:
+                g = ap[i][m] * b + (m * ap[i][m - 1] if m else 0)
+            acc += aa * g * mx[i]
+        return acc * self.margin
+
+    # ---------------------------------------------------------- the flow piece
+    def _piece(self, z, xi, sigma):
+        """Event functions of the flow from (z, xi) with output signs sigma."""
+        sig = dict(zip(self.watched, sigma))
+        funcs = []
+        n = self.n
+        for kk, pr in enumerate(self.pairs):
+            o = pr["output"]
+            for l in (1, 2):
+                mu, d = pr["mu"][l - 1], pr["delta"][l - 1]
+                imu = self.i_mu[mu]
+                x0 = xi[2 * kk + l - 1]
+                terms = [(mpc(-d), self.i_zero, 0)]
+                s = sig[o]
+                if s == (1 if l == 1 else -1):  # driven: integrates s y_o = |y_o|
+                    rest = mpc(x0)
+                    for j in range(n):
+                        cj = s * self.W[o][j] * z[j]
+                        if (mu, j) in self.resonant:
+                            terms.append((cj, imu, 1))
+                        else:
+                            dj = cj / (self.lam[j] + mu)
+                            terms.append((dj, j, 0))
+                            rest -= dj
+                    terms.append((rest, imu, 0))
+                else:
+                    terms.append((mpc(x0), imu, 0))
+                funcs.append(_Func(_TH, (kk, l), d, terms))
+        for o in self.watched:
+            s = sig[o]
+            terms = [(-s * self.W[o][j] * z[j], j, 0) for j in range(n)]
+            funcs.append(_Func(_Y, o, mpf(0), terms))
+        return funcs
+
+    def _signs(self, z):
+        """Sign of each watched output just after the current instant."""
+        sigma = []
+        for o in self.watched:
+            c = [self.W[o][j] * z[j] for j in range(self.n)]
+            s = 1
+            lp = [mpc(1)] * self.n
+            for _ in range(self.n + 1):
+                terms = [cj * p for cj, p in zip(c, lp)]
+                val = mpmath.fsum(terms).real
+                scale = mpmath.fsum(abs(t) for t in terms)
+                if abs(val) > self.tol * scale and val != 0:
+                    s = 1 if val > 0 else -1
+                    break
+                lp = [p * lj for p, lj in zip(lp, self.lam)]
+            sigma.append(s)
+        return tuple(sigma)
+
+    # -------------------------------------------------------- event detection
+    def _step(self, funcs, a, b):
+        """First event in [a, b], None, or _UNCERTIFIED (then halve the step)."""
+        L = b - a
+        ea, eb = self._ex(a), self._ex(b)
+        mx = [max(abs(u), abs(v)) for u, v in zip(ea, eb)]
+        best = None
+        for F in funcs:
+            th = F.kind == _TH
+            f0, e0 = self._val(F, 0, a, ea)
+            B1 = self._bound(F, 1, b, mx)
+            if f0 < 0 and -f0 > L * B1 + e0:
+                continue  # (1): f stays negative on the whole step
+            tol = self.tol * max(1, abs(F.c))
+            if th and f0 >= -tol:
+                best = a  # potential at its threshold at the step start
+                continue
+            if not th and f0 + L * B1 + e0 <= tol:
+                continue  # output within tol of zero at most: no sign change
+            cand = None
+            d1, e1 = self._val(F, 1, a, ea)
+            B2 = self._bound(F, 2, b, mx)
+            if abs(d1) > L * B2 + e1:
+                # (2): f strictly monotone on the step
+                if d1 > 0:
+                    cand = self._reach_increasing(F, a, b, eb, tol)
+            else:
+                d2, e2 = self._val(F, 2, a, ea)
+                B3 = self._bound(F, 3, b, mx)
+                if not abs(d2) > L * B3 + e2:
+                    return _UNCERTIFIED
+                # (3): f' strictly monotone, at most one interior extremum
+                d1L = self._val(F, 1, b, eb)[0]
+                if d2 > 0:  # convex
+                    if d1L > 0:
+                        lo = a
+                        if d1 < 0:  # minimum inside, f decreasing before it
+                            lo = self._root(F, 1, a, b)
+                        cand = self._reach_increasing(F, lo, b, eb, tol)
+                else:  # concave
+                    if d1 > 0:
+                        if d1L >= 0:
+                            cand = self._reach_increasing(F, a, b, eb, tol)
+                        else:  # maximum inside: the tangential case
+                            self.stats["extremum_checks"] += 1
+                            smax = self._root(F, 1, a, b)
+                            fmax = self._val(F, 0, smax, self._ex(smax))[0]
+                            if fmax >= 0 and (th or fmax > tol):
+                                cand = self._root(F, 0, a, smax)
+                            elif th and fmax >= -tol:
+                                cand = smax  # touching the threshold fires
+            if cand is not None and (best is None or cand < best):
+                best = cand
+        return best
+
+    def _reach_increasing(self, F, lo, b, eb, tol):
+        """f increasing on [lo, b]: the time it reaches 0, if it does."""
+        fL = self._val(F, 0, b, eb)[0]
+        if F.kind == _TH:
+            if fL >= 0:
+                return self._root(F, 0, lo, b)
+            if fL >= -tol:
+                return b
+            return None
+        if fL > tol:
+            return self._root(F, 0, lo, b)
+        return None
+
+    def _root(self, F, m, lo, hi):
+        """Unique root of f^(m) on [lo, hi] (monotone there, sign change)."""
+        f = lambda s: self._val(F, m, s, self._ex(s))[0]
+        df = lambda s: self._val(F, m + 1, s, self._ex(s))[0]
+        flo, fhi = f(lo), f(hi)
+        if flo == 0:
+            return lo
+        if fhi == 0:
+            return hi
+        if (flo > 0) == (fhi > 0):
+            # bracket only broken by rounding: endpoint with the smaller |f|
+            return lo if abs(flo) < abs(fhi) else hi
+        if flo > 0:
+            lo, hi = hi, lo  # orient: f(lo) < 0 < f(hi)
+        xtol = abs(hi - lo) * mpf(10) ** (-(mp.dps - 2))
+        x = (lo + hi) / 2
+        dxold = abs(hi - lo)
+        dx = dxold
+        fx, dfx = f(x), df(x)
+        for _ in range(400):
+            if (((x - hi) * dfx - fx) * ((x - lo) * dfx - fx) > 0
+                    or abs(2 * fx) > abs(dxold * dfx)):
+                dxold = dx
+                dx = (hi - lo) / 2
+                x = lo + dx
+            else:
+                dxold = dx
+                dx = fx / dfx
+                x = x - dx
+            if abs(dx) < xtol:
+                return x
+            fx, dfx = f(x), df(x)
+            if fx < 0:
+                lo = x
+            elif fx > 0:
+                hi = x
+            else:
+                return x
+        return x
+
+    def _walk(self, funcs, S):
+        """First event of the piece in [0, S]: its offset s, or None."""
+        L = min(S, 1 / (max(abs(b) for b in self.expo) + 1))
+        a = mpf(0)
+        floor = S * mpf(2) ** -400 if S > 0 else mpf(0)
+        while a < S:
+            b = min(a + L, S)
+            self.stats["steps"] += 1
+            ev = self._step(funcs, a, b)
+            if ev is _UNCERTIFIED:
+                self.stats["halvings"] += 1
+                L = (b - a) / 2
+                if L <= floor:
+                    raise RuntimeError(f"reference_modal: cannot certify a flow step at s={a}")
+                continue
+            if ev is not None:
+                return ev
+            L = 2 * (b - a)
+            a = b
+        return None
+
+    def _advance(self, z, funcs, s):
+        """State (z, xi) at offset s of the piece."""
+        ez = [mpmath.exp(lj * s) for lj in self.lam]
+        ex = self._ex(s)
+        zs = [zj * e for zj, e in zip(z, ez)]
+        xi = [self._val(F, 0, s, ex)[0] + F.c for F in funcs if F.kind == _TH]
+        return zs, xi
+
+    # ------------------------------------------------------------- main loop
+    def run(self):
+        n = self.n
+        z = [mpmath.fsum(self.Vi[j][i] * self.x0[i] for i in range(n)) for j in range(n)]
+        xi = list(self.xi0)
+        t = self.t_start
+        tf = self.t_final
+        spikes = []
+        maxs = self.max_spikes
+        stalls = 0
+        sigma_prev = None
+        while True:
+            nspk = len(spikes)
+            self._jumps(t, z, xi, spikes)
+            if maxs is not None and len(spikes) >= maxs:
+                del spikes[maxs:]
+                break
+            if t >= tf:
+                break
+            sigma = self._signs(z)
+            if sigma_prev is not None and sigma != sigma_prev:
+                self.stats["sign_switches"] += 1
+            sigma_prev = sigma
+            self.stats["pieces"] += 1
+            self._excache.clear()
+            funcs = self._piece(z, xi, sigma)
+            S = tf - t
+            s = self._walk(funcs, S)
+            if s is None:
+                z, xi = self._advance(z, funcs, S)
+                t = tf
+                continue
+            if s == 0 and len(spikes) == nspk:
+                stalls += 1
+                if stalls > 5:
+                    raise RuntimeError(f"reference_modal: no progress at t={t}")
+            else:
+                stalls = 0
+            z, xi = self._advance(z, funcs, s)
+            t = min(t + s, tf)
+        self.final_time = t
+        self.final_z = z
+        self.final_xi = xi
+        return spikes
+
+    def _jumps(self, t, z, xi, spikes):
+        """Apply every jump enabled at this instant (pair order, 1 before 2)."""
+        firing = []
+        for k, pr in enumerate(self.pairs):
+            for l in (1, 2):
+                d = pr["delta"][l - 1]
+                if xi[2 * k + l - 1] - d >= -self.tol * max(1, abs(d)):
+                    firing.append((k, l))
+        for k, l in firing:
+            pr = self.pairs[k]
+            x_before, p_before = self._x(z), self._pots(xi)
+            a = pr["alpha"][l - 1]
+            sgn = -1 if l == 1 else 1
+            kick = self.Bm[pr["input"]]
+            for j in range(self.n):
+                z[j] = z[j] + sgn * a * kick[j]
+            xi[2 * k + l - 1] = mpf(0)
+            spikes.append(dict(
+                time=t, pair=k, neuron=l, input=sgn * a,
+                state_before=x_before, state_after=self._x(z),
+                potentials_before=p_before, potentials_after=self._pots(xi)))
+
+    def _pots(self, xi):
+        return [[xi[2 * k], xi[2 * k + 1]] for k in range(self.K)]
+
+
+def reference_simulate(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None,
+                       dps=40, t_start=0):
+    """Reference simulation of a diagonalisable plant with mpmath (no grid).
+
+    Parameters are those of :func:`reference_spikes`; ``t_start`` starts the
+    run at that time (x0 and xi0 are the state there).
+
+    Returns a dict with ``spikes`` (list of dicts with keys time, pair, neuron,
+    input, state_before, state_after, potentials_before, potentials_after; all
+    numbers mpf), ``t_end``, ``final_state``, ``final_potentials``,
+    ``eigenvalues`` (mpc) and ``stats`` (counts of walk steps, step halvings,
+    interior-extremum checks, flow pieces, sign switches of the watched
+    outputs and event-function evaluations).
+
+    Raises ValueError for a defective or ill-conditioned A, or a mode nearly
+    (but not exactly) resonant with a leak (lambda_j + mu tiny).
+    """
+    if dps < 30:
+        raise ValueError("dps must be >= 30")
+    with mp.workdps(dps):
+        sim = _Sim(A, B, C, pairs, x0, t_final, xi0, max_spikes, t_start, dps)
+        spikes = sim.run()
+        return dict(spikes=spikes, t_end=sim.final_time,
+                    final_state=sim._x(sim.final_z),
+                    final_potentials=sim._pots(sim.final_xi),
+                    eigenvalues=list(sim.lam), stats=sim.stats)
+
+
+def reference_spikes(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None,
+                     dps=40):
+    """Every spike in [0, t_final] as a list of (t: mpf, pair: int, neuron: int).
+
+    A (diagonalisable), B, C: nested lists / arrays of floats.  pairs: list of
+    dicts {"alpha": (a1, a2), "mu": (m1, m2), "delta": (d1, d2), "output": o,
+    "input": i} (scalars allowed for both neurons).  x0: initial state; xi0:
+    K x 2 initial potentials (default zeros).  max_spikes stops after that
+    many spikes.  dps: decimal digits of the computation (>= 30).
+    """
+    res = reference_simulate(A, B, C, pairs, x0, t_final, xi0=xi0,
+                             max_spikes=max_spikes, dps=dps)
+    return [(s["time"], s["pair"], s["neuron"]) for s in res["spikes"]]
