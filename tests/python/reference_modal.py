@@ -433,6 +433,7 @@ class _Sim:
         L = min(S, 1 / (max(abs(b) for b in self.expo) + 1))
         a = mpf(0)
         floor = S * mpf(2) ** -400 if S > 0 else mpf(0)
+        halved = False
         while a < S:
             b = min(a + L, S)
             self.stats["steps"] += 1
@@ -440,12 +441,15 @@ class _Sim:
             if ev is _UNCERTIFIED:
                 self.stats["halvings"] += 1
                 L = (b - a) / 2
+                halved = True
                 if L <= floor:
                     raise RuntimeError(f"reference_modal: cannot certify a flow step at s={a}")
                 continue
             if ev is not None:
                 return ev
-            L = 2 * (b - a)
+            # grow geometrically, but not right after a halving (it would fail again)
+            L = (b - a) if halved else 2 * (b - a)
+            halved = False
             a = b
         return None
 
