@@ -29,7 +29,8 @@ How it works
 * Event detection that cannot miss events.  The piece [t_k, t_final] is walked
   with an adaptive step: a step [a, b] that cannot be certified is halved, a
   certified step without event doubles the next one (a geometric walk, which
-  resolves the e^{-1e6 s} transients just after a kick in a few dozen steps).
+  resolves the e^{-1e6 s} transients just after a kick in a few dozen steps;
+  the number of steps grows like the logarithm of the eigenvalue spread).
   On [a, b] the bound
       sup |f^(m)| <= B_m = sum_t |a_t| |b_t^m s^k|' max(e^{Re b_t a}, e^{Re b_t b})
   (|b_t|^m for k = 0, |b_t|^m b + m |b_t|^{m-1} for k = 1) is rigorous, and the
