@@ -17,6 +17,80 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 
 double norm1(const Eigen::MatrixXd& M) { return M.cwiseAbs().colwise().sum().maxCoeff(); }
 
+// Error-free transformations: a + b = s + e and a b = p + e exactly.
+inline void two_sum(double a, double b, double& s, double& e) {
+  s = a + b;
+  const double bb = s - a;
+  e = (a - (s - bb)) + (b - bb);
+}
+inline void two_prod(double a, double b, double& p, double& e) {
+  p = a * b;
+  e = std::fma(a, b, -p);
+}
+
+// A double-double accumulator: sums of exact products, rounded once at the end.
+struct Acc {
+  double hi = 0.0, lo = 0.0;
+  void add_prod(double a, double b) {
+    double p, e, s, f;
+    two_prod(a, b, p, e);
+    two_sum(hi, p, s, f);
+    hi = s;
+    lo += f + e;
+  }
+  double value() const { return hi + lo; }
+};
+
+using Cd = std::complex<double>;
+
+// r = A v - lambda v, each component from exact products summed in double-double: the
+// residual of a good eigenpair is a few ulps of ||A|| |v|, which double arithmetic cannot see.
+Eigen::VectorXcd residual(const Eigen::MatrixXd& A, const Eigen::VectorXcd& v, Cd lambda) {
+  const Eigen::Index n = A.rows();
+  Eigen::VectorXcd r(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Acc re, im;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      re.add_prod(A(i, j), v[j].real());
+      im.add_prod(A(i, j), v[j].imag());
+    }
+    re.add_prod(-lambda.real(), v[i].real());
+    re.add_prod(lambda.imag(), v[i].imag());
+    im.add_prod(-lambda.real(), v[i].imag());
+    im.add_prod(-lambda.imag(), v[i].real());
+    r[i] = {re.value(), im.value()};
+  }
+  return r;
+}
+
+// Newton refinement of every eigenpair against extended-precision residuals. A backward
+// stable eigensolver gives the eigenvalues of A + E with ||E|| ~ eps ||A||: on a stiff plant
+// (||A|| = 1e6) the slow eigenvalues are then off by ~1e-10 absolute, which moves every spike
+// time a little more at each period. After refinement they are those of A itself to ulps.
+// Eigenvectors are corrected in the approximate eigenbasis (first-order perturbation), the
+// eigenvalues by the two-sided Rayleigh quotient's correction w^H r / w^H v.
+void refine(const Eigen::MatrixXd& A, Eigen::MatrixXcd& Vc, Eigen::VectorXcd& lam, int iterations) {
+  const Eigen::Index n = A.rows();
+  for (int it = 0; it < iterations; ++it) {
+    const Eigen::MatrixXcd W = Vc.partialPivLu().inverse();
+    Eigen::MatrixXcd next = Vc;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const Eigen::VectorXcd r = residual(A, Vc.col(j), lam[j]);
+      const Eigen::VectorXcd c = W * r;  // r in the eigenbasis
+      lam[j] += c[j];
+      Eigen::VectorXcd d = Eigen::VectorXcd::Zero(n);
+      for (Eigen::Index k = 0; k < n; ++k) {
+        const Cd gap = lam[k] - lam[j];
+        // Modes of (nearly) the same eigenvalue are one eigenspace: no correction between them.
+        // (A - lambda_j)(v_j + sum d_k v_k) = 0 to first order: d_k = -c_k / (lambda_k - lambda_j).
+        if (k != j && std::abs(gap) > 1e-8 * (std::abs(lam[j]) + std::abs(lam[k]))) d[k] = -c[k] / gap;
+      }
+      next.col(j) += Vc * d;
+    }
+    Vc = next;
+  }
+}
+
 }  // namespace
 
 bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
@@ -32,17 +106,17 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
   Eigen::EigenSolver<Eigen::MatrixXd> es(As, true);
   if (es.info() != Eigen::Success) return false;
   Eigen::MatrixXd W = es.pseudoEigenvectors();
-  const Eigen::MatrixXd D = es.pseudoEigenvalueMatrix();
-  if (!W.allFinite() || !D.allFinite()) return false;
+  const Eigen::MatrixXd D0 = es.pseudoEigenvalueMatrix();
+  if (!W.allFinite() || !D0.allFinite()) return false;
 
   std::vector<Mode> modes;
   for (Eigen::Index i = 0; i < n;) {
     Mode m;
     m.col = static_cast<int>(i);
-    if (i + 1 < n && D(i, i + 1) != 0.0) {
+    if (i + 1 < n && D0(i, i + 1) != 0.0) {
       // Eigen's 2x2 block of the pair a +- i b is [[a, b], [-b, a]].
-      const double a = D(i, i), b = D(i, i + 1);
-      if (D(i + 1, i) != -b || D(i + 1, i + 1) != a) return false;
+      const double a = D0(i, i), b = D0(i, i + 1);
+      if (D0(i + 1, i) != -b || D0(i + 1, i + 1) != a) return false;
       m.pair = true;
       m.lambda = {a, -b};
       const double s = W.middleCols(i, 2).norm();
@@ -50,7 +124,7 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
       W.middleCols(i, 2) /= s;
       i += 2;
     } else {
-      m.lambda = {D(i, i), 0.0};
+      m.lambda = {D0(i, i), 0.0};
       const double s = W.col(i).norm();
       if (!(s > 0.0)) return false;
       W.col(i) /= s;
@@ -58,6 +132,48 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
     }
     modes.push_back(m);
   }
+  // Refine the eigenpairs in complex form (a pair's vector V_a - i V_b belongs to a - i b,
+  // its conjugate to a + i b), then write them back in the real block form.
+  {
+    Eigen::MatrixXcd Vc(n, n);
+    Eigen::VectorXcd lam(n);
+    for (const Mode& m : modes) {
+      if (m.pair) {
+        const Eigen::VectorXcd v = W.col(m.col).cast<Cd>() - Cd(0.0, 1.0) * W.col(m.col + 1).cast<Cd>();
+        Vc.col(m.col) = v;
+        Vc.col(m.col + 1) = v.conjugate();
+        lam[m.col] = m.lambda;
+        lam[m.col + 1] = std::conj(m.lambda);
+      } else {
+        Vc.col(m.col) = W.col(m.col).cast<Cd>();
+        lam[m.col] = m.lambda;
+      }
+    }
+    refine(As, Vc, lam, 3);
+    if (!Vc.allFinite() || !lam.allFinite()) return false;
+    for (Mode& m : modes) {
+      if (m.pair) {
+        // Keep the pair conjugate: its two refined halves agree to rounding.
+        m.lambda = 0.5 * (lam[m.col] + std::conj(lam[m.col + 1]));
+        const Eigen::VectorXcd v = 0.5 * (Vc.col(m.col) + Vc.col(m.col + 1).conjugate());
+        W.col(m.col) = v.real();
+        W.col(m.col + 1) = -v.imag();
+      } else {
+        m.lambda = {lam[m.col].real(), 0.0};
+        W.col(m.col) = Vc.col(m.col).real();
+      }
+    }
+  }
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(n, n);
+  for (const Mode& m : modes) {
+    D(m.col, m.col) = m.lambda.real();
+    if (m.pair) {
+      D(m.col + 1, m.col + 1) = m.lambda.real();
+      D(m.col, m.col + 1) = -m.lambda.imag();
+      D(m.col + 1, m.col) = m.lambda.imag();
+    }
+  }
+
   // The decomposition must describe A to rounding: a defective A gives nearly parallel
   // eigenvectors, caught by the condition number below, and a failed iteration a residual.
   const Eigen::MatrixXd R = As * W - W * D;
