@@ -143,10 +143,14 @@ System row_system(const System& base, const SweepRows& rows, std::size_t i) {
       if (rows.delta != nullptr) p.delta[l] = rows.delta[at];
     }
   const std::size_t E = rows.entries.size();
+  bool new_A = false;
   for (std::size_t q = 0; q < E; ++q) {
     const MatrixEntry& e = rows.entries[q];
     matrix_of(s, e.matrix)(e.row, e.col) = rows.entry_values[i * E + q];
+    new_A = new_A || e.matrix == 'A';
   }
+  // A row of its own A keeps its own modal basis, rather than taking turns in the base's slot.
+  if (new_A) s.modal_cache = make_modal_cache();
   const double tf = rows.t_final[i];
   if (rows.noise != nullptr) {
     try {

@@ -50,17 +50,20 @@ bool Flow::try_modal(FlowMethod method) {
   if (method == FlowMethod::Auto && n_ < kModalDimension &&
       !(mu_max <= 0.25 / max_step_ && sys_->A.cwiseAbs().rowwise().sum().maxCoeff() >= kFastGap * mu_max))
     return false;
-  std::shared_ptr<const ModalBasis> basis = sys_->modal_cache->get(sys_->A, mu_max);
+  std::shared_ptr<const ModalBasis> basis = sys_->modal_cache->get(sys_->A);
   if (!basis) return false;
   const ModalBasis& mb = *basis;
-  const double step = mb.slow_rate > 0.0 ? 1.0 / mb.slow_rate : std::numeric_limits<double>::infinity();
+  std::vector<char> fast_flags;
+  const double slow_rate = fast_modes(mb.modes, mu_max, fast_flags);
+  const double step = slow_rate > 0.0 ? 1.0 / slow_rate : std::numeric_limits<double>::infinity();
   // The modal model of the flow is exact to about cond(V) ulps, the Taylor model to a few: below
   // kModalDimension states and without fast modes that lengthen the step 4x, the modal path
   // gains 2x at most, and the Taylor path is kept (bit for bit what it always gave).
-  const bool fast = std::any_of(mb.modes.begin(), mb.modes.end(), [](const Mode& m) { return m.fast; });
+  const bool fast = std::any_of(fast_flags.begin(), fast_flags.end(), [](char f) { return f != 0; });
   if (method == FlowMethod::Auto && !(n_ >= kModalDimension || (fast && step >= 4.0 * max_step_))) return false;
   modal_ = true;
   mb_ = std::move(basis);
+  fast_ = std::move(fast_flags);
   nm_ = static_cast<Eigen::Index>(mb_->modes.size());
   max_step_ = step;
   // The modal path runs in the caller's coordinates (the balancing is inside the basis), so
@@ -103,7 +106,7 @@ bool Flow::try_modal(FlowMethod method) {
   Gq_.setZero(P, nm_);
   for (Eigen::Index q = 0; q < P; ++q)
     for (std::size_t j = 0; j < nm; ++j)
-      if (mb_->modes[j].fast)
+      if (fast_[j])
         Gq_(q, static_cast<Eigen::Index>(j)) =
             Cm_(src_[static_cast<std::size_t>(q)], static_cast<Eigen::Index>(j)) /
             (lam_[j] + mu_[static_cast<std::size_t>(q)]);
@@ -155,7 +158,7 @@ void Flow::expand_outputs_modal(const double* z, double h) {
   std::copy(z + n_, z + dim_, k0 + n_);
   // This step's exponential modes: fast ones that the series of a step this long cannot carry.
   for (std::size_t j = 0; j < nm; ++j) {
-    exp_[j] = mb_->modes[j].fast && rho1_[j] * h > 1.0;
+    exp_[j] = fast_[j] && rho1_[j] * h > 1.0;
     pw_[j] = exp_[j] ? 0.0 : 1.0;
     pa_[j] = exp_[j] ? 0.0 : 1.0;
   }

@@ -68,32 +68,41 @@ Eigen::VectorXcd residual(const Eigen::MatrixXd& A, const Eigen::VectorXcd& v, C
 // (||A|| = 1e6) the slow eigenvalues are then off by ~1e-10 absolute, which moves every spike
 // time a little more at each period. After refinement they are those of A itself to ulps.
 // Eigenvectors are corrected in the approximate eigenbasis (first-order perturbation), the
-// eigenvalues by the two-sided Rayleigh quotient's correction w^H r / w^H v.
-void refine(const Eigen::MatrixXd& A, Eigen::MatrixXcd& Vc, Eigen::VectorXcd& lam, int iterations) {
+// eigenvalues by the two-sided Rayleigh quotient's correction w^H r / w^H v. `conj_of[j]` is
+// the column holding column j's conjugate (j itself for a real mode): its residual is the
+// conjugate one, not formed again.
+void refine(const Eigen::MatrixXd& A, Eigen::MatrixXcd& Vc, Eigen::VectorXcd& lam, const std::vector<Eigen::Index>& conj_of,
+            int iterations) {
   const Eigen::Index n = A.rows();
+  Eigen::MatrixXcd R(n, n), D(n, n);
   for (int it = 0; it < iterations; ++it) {
     const Eigen::MatrixXcd W = Vc.partialPivLu().inverse();
-    Eigen::MatrixXcd next = Vc;
     for (Eigen::Index j = 0; j < n; ++j) {
-      const Eigen::VectorXcd r = residual(A, Vc.col(j), lam[j]);
-      const Eigen::VectorXcd c = W * r;  // r in the eigenbasis
-      lam[j] += c[j];
-      Eigen::VectorXcd d = Eigen::VectorXcd::Zero(n);
+      const Eigen::Index c = conj_of[static_cast<std::size_t>(j)];
+      if (c < j) {
+        R.col(j) = R.col(c).conjugate();
+      } else {
+        R.col(j) = residual(A, Vc.col(j), lam[j]);
+      }
+    }
+    const Eigen::MatrixXcd C = W * R;  // each residual in the eigenbasis
+    for (Eigen::Index j = 0; j < n; ++j) lam[j] += C(j, j);
+    for (Eigen::Index j = 0; j < n; ++j)
       for (Eigen::Index k = 0; k < n; ++k) {
         const Cd gap = lam[k] - lam[j];
-        // Modes of (nearly) the same eigenvalue are one eigenspace: no correction between them.
         // (A - lambda_j)(v_j + sum d_k v_k) = 0 to first order: d_k = -c_k / (lambda_k - lambda_j).
-        if (k != j && std::abs(gap) > 1e-8 * (std::abs(lam[j]) + std::abs(lam[k]))) d[k] = -c[k] / gap;
+        // Modes of (nearly) the same eigenvalue are one eigenspace: no correction between them.
+        D(k, j) = (k != j && std::abs(gap) > 1e-8 * (std::abs(lam[j]) + std::abs(lam[k]))) ? -C(k, j) / gap : Cd(0.0);
       }
-      next.col(j) += Vc * d;
-    }
-    Vc = next;
+    Vc += Vc * D;
+    // A first-order correction leaves an error of about its square: below 1e-8 it is done.
+    if (D.cwiseAbs().maxCoeff() <= 1e-8) break;
   }
 }
 
 }  // namespace
 
-bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
+bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out) {
   const Eigen::Index n = A.rows();
   if (n == 0) return false;
   // Balance first (exactly, in powers of two): a change of units scales the eigenvectors'
@@ -137,8 +146,12 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
   {
     Eigen::MatrixXcd Vc(n, n);
     Eigen::VectorXcd lam(n);
+    std::vector<Eigen::Index> conj_of(static_cast<std::size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) conj_of[static_cast<std::size_t>(i)] = i;
     for (const Mode& m : modes) {
       if (m.pair) {
+        conj_of[static_cast<std::size_t>(m.col)] = m.col + 1;
+        conj_of[static_cast<std::size_t>(m.col + 1)] = m.col;
         const Eigen::VectorXcd v = W.col(m.col).cast<Cd>() - Cd(0.0, 1.0) * W.col(m.col + 1).cast<Cd>();
         Vc.col(m.col) = v;
         Vc.col(m.col + 1) = v.conjugate();
@@ -149,7 +162,7 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
         lam[m.col] = m.lambda;
       }
     }
-    refine(As, Vc, lam, 3);
+    refine(As, Vc, lam, conj_of, 2);
     if (!Vc.allFinite() || !lam.allFinite()) return false;
     for (Mode& m : modes) {
       if (m.pair) {
@@ -185,8 +198,22 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
   const double cond = norm1(W) * norm1(Winv);
   if (!(cond <= kMaxModalCondition)) return false;
 
-  // Fast modes: the largest set, taken in order of decreasing |lambda|, whose every member
-  // decays at least kFastGap times faster than any rate left (the other modes and the leaks).
+  // Fold the balancing into the basis: x = S W f, f = W^-1 S^-1 x, exactly.
+  out.V = W;
+  out.Vinv = Winv;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    out.V.row(i) *= std::ldexp(1.0, e[static_cast<std::size_t>(i)]);
+    out.Vinv.col(i) *= std::ldexp(1.0, -e[static_cast<std::size_t>(i)]);
+  }
+  out.modes = std::move(modes);
+  out.condition = cond;
+  out.slow_rate = 0.0;
+  return true;
+}
+
+double fast_modes(const std::vector<Mode>& modes, double mu_max, std::vector<char>& fast) {
+  // The largest set, taken in order of decreasing |lambda|, whose every member decays at least
+  // kFastGap times faster than any rate left (the other modes and the leaks).
   std::vector<std::size_t> order(modes.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
@@ -199,36 +226,37 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
     const double rest = std::max(mu_max, k < order.size() ? std::abs(modes[order[k]].lambda) : 0.0);
     if (worst_fast <= -kFastGap * rest && worst_fast < 0.0) nfast = k;
   }
+  fast.assign(modes.size(), 0);
   double slow = mu_max;
   for (std::size_t k = 0; k < order.size(); ++k) {
-    Mode& m = modes[order[k]];
-    m.fast = k < nfast;
-    if (!m.fast) slow = std::max(slow, std::abs(m.lambda));
+    fast[order[k]] = k < nfast;
+    if (k >= nfast) slow = std::max(slow, std::abs(modes[order[k]].lambda));
   }
+  return slow;
+}
 
-  // Fold the balancing into the basis: x = S W f, f = W^-1 S^-1 x, exactly.
-  out.V = W;
-  out.Vinv = Winv;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    out.V.row(i) *= std::ldexp(1.0, e[static_cast<std::size_t>(i)]);
-    out.Vinv.col(i) *= std::ldexp(1.0, -e[static_cast<std::size_t>(i)]);
-  }
-  out.modes = std::move(modes);
-  out.condition = cond;
-  out.slow_rate = slow;
+bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
+  if (!modal_decomposition(A, out)) return false;
+  std::vector<char> fast;
+  out.slow_rate = fast_modes(out.modes, mu_max, fast);
+  for (std::size_t j = 0; j < fast.size(); ++j) out.modes[j].fast = fast[j] != 0;
   return true;
 }
 
-std::shared_ptr<const ModalBasis> ModalCache::get(const Eigen::MatrixXd& A, double mu_max) {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  if (!computed_ || mu_max != mu_max_ || A.rows() != A_.rows() || A.cols() != A_.cols() || A != A_) {
-    auto basis = std::make_shared<ModalBasis>();
-    basis_ = modal_basis(A, mu_max, *basis) ? std::move(basis) : nullptr;
-    A_ = A;
-    mu_max_ = mu_max;
-    computed_ = true;
+std::shared_ptr<const ModalBasis> ModalCache::get(const Eigen::MatrixXd& A) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (computed_ && A.rows() == A_.rows() && A.cols() == A_.cols() && A == A_) return basis_;
   }
-  return basis_;
+  // Outside the lock: threads of a batch wait for nobody's O(n^3).
+  auto basis = std::make_shared<ModalBasis>();
+  std::shared_ptr<const ModalBasis> result;
+  if (modal_decomposition(A, *basis)) result = std::move(basis);
+  const std::lock_guard<std::mutex> lock(mutex_);
+  A_ = A;
+  basis_ = result;
+  computed_ = true;
+  return result;
 }
 
 std::shared_ptr<ModalCache> make_modal_cache() { return std::make_shared<ModalCache>(); }

@@ -13,6 +13,7 @@
 //     1, 2, ..., the firing neuron at or above its threshold (within tol) just before;
 //   * sample_arc on the recorded segments reproduces the final state and keeps potentials in
 //     [0, delta] at 64 times.
+// Half the plants that admit the modal path (FlowMethod::Modal) run on it.
 // A violated invariant calls abort() with a message: libFuzzer saves the input as a crash.
 //
 // The step budget catches runs that make no progress (the engine's interrupt hook stops them
@@ -95,7 +96,8 @@ void print_case(const System& s, const Eigen::VectorXd& x0, const Eigen::MatrixX
   mat(x0.transpose());
   std::fprintf(stderr, "[0]\nxi0 = ");
   mat(xi0);
-  std::fprintf(stderr, "\nt_final = %.17g\nmax_jumps, state_bound = %lld, %g\n", o.t_final, o.max_jumps, o.state_bound);
+  std::fprintf(stderr, "\nt_final = %.17g\nmax_jumps, state_bound = %lld, %g\nflow = \"%s\"\n", o.t_final, o.max_jumps,
+               o.state_bound, o.flow == FlowMethod::Modal ? "modal" : "auto");
   auto pwl = [&](const char* name, const PiecewiseLinear& p) {
     if (p.empty()) {
       std::fprintf(stderr, "%s = None\n", name);
@@ -185,6 +187,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     s.disturbance = signal(in, m, opt.t_final, 1.0);
   }
   if (sig & 2) s.noise = signal(in, p, opt.t_final, 0.2);
+  // Half the signal-free plants that admit it take the modal path (Auto takes it only for
+  // stiff ones): its exponential terms, shortened steps at zeros and kept modes, fuzzed too.
+  if ((in.byte() & 1) && !s.has_signals()) {
+    try {
+      s.validate();
+      const Flow probe(s, FlowMethod::Modal);
+      opt.flow = FlowMethod::Modal;
+    } catch (const std::invalid_argument&) {
+    }
+  }
 
   const double tol_rel = 1e-9;
   auto tol = [&](double delta) { return tol_rel * std::max(1.0, delta); };

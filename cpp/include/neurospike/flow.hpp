@@ -227,6 +227,7 @@ class Flow {
   Eigen::Index nm_ = 0;                    // modes
   std::vector<std::complex<double>> lam_;  // per mode
   std::vector<double> rho1_;               // |lambda| per mode
+  std::vector<char> fast_;                 // per mode: fast against this loop's leaks (fast_modes)
   double max_rate_ = 0.0;                  // largest |lambda|
   Eigen::MatrixXcd Cm_;  // nw x modes: y_w = Re sum_j Cm(w, j) phi_j
   Eigen::MatrixXcd Gq_;  // potentials x modes: Cm(src, j) / (lambda_j + mu_q), fast modes

@@ -19,6 +19,7 @@ struct Mode {
   bool pair = false;
   // Strongly decaying against every other rate of the loop (Re lambda <= -kFastGap times the
   // largest of them): carried by its exponential instead of the Taylor series of the step.
+  // Set by modal_basis (see fast_modes); the leaks are the loop's, not the plant's.
   bool fast = false;
 };
 
@@ -43,19 +44,23 @@ inline constexpr double kMaxModalCondition = 1e4;
 // nearly repeated eigenvalues with close eigenvectors) or the decomposition fails its residual
 // check.
 bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out);
+// The same without marking fast modes (they depend on the leaks, the rest on A alone).
+bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out);
+// Which modes are fast against the leaks mu_max (`fast`, one flag per mode); returns the slow
+// rate, the largest |lambda| of the others and the leaks.
+double fast_modes(const std::vector<Mode>& modes, double mu_max, std::vector<char>& fast);
 
-// The basis for one A and leak, kept: flows of the same plant share it (see System), and a
-// plant's A or leaks changed since give a new one.
+// The decomposition of one A, kept: flows of the same plant share it (see System), and an A
+// changed since gives a new one. Fast modes are not marked (Flow marks them for its leaks).
 class ModalCache {
  public:
-  // The basis of A for leaks up to mu_max, or null if it has none; safe from any thread.
-  std::shared_ptr<const ModalBasis> get(const Eigen::MatrixXd& A, double mu_max);
+  // The decomposition of A, or null if it has none; safe from any thread.
+  std::shared_ptr<const ModalBasis> get(const Eigen::MatrixXd& A);
 
  private:
   std::mutex mutex_;
   bool computed_ = false;
   Eigen::MatrixXd A_;
-  double mu_max_ = 0.0;
   std::shared_ptr<const ModalBasis> basis_;
 };
 
