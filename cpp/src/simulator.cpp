@@ -397,6 +397,7 @@ NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
       cd.guess = end < 0.0 ? c[0] / (c[0] - end) : 2.0;
     }
   }
+  ncand_ = ncand;
   // Insertion sort: a handful of candidates at most.
   for (std::size_t a = 1; a < static_cast<std::size_t>(ncand); ++a)
     for (std::size_t b = a; b > 0 && cands_[b].guess < cands_[b - 1].guess; --b)
@@ -497,6 +498,20 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
   if (event) {
     for (std::size_t fi = 0; fi < cand_.size(); ++fi)
       if (cand_[fi] <= tau + tol) must_fire_[fi] = 1;
+    // A potential within its rounding allowance of the threshold at this instant touches it
+    // and fires now, with the others of the instant in pair order: its own search, bounded by
+    // the earliest event, may place that touch a few ulps later (where the allowance band is
+    // wide, as where the modal path forms xi from large fast and slow parts), and it would
+    // then fire at the same time in a later instant, out of order.
+    for (int a = 0; a < ncand_; ++a) {
+      const Candidate& cd = cands_[static_cast<std::size_t>(a)];
+      if (must_fire_[cd.fi]) continue;
+      const NeuronPair& pr = sys_.pairs[cd.fi / 2];
+      const int l = static_cast<int>(cd.fi % 2);
+      const double* c = poly_.data() + cd.fi * static_cast<std::size_t>(kMaxOrder + 1);
+      const double gap = pr.delta[l] - z_[n + static_cast<Eigen::Index>(cd.fi)];
+      if (gap <= radius_at(cd.enc, c[1], cd.rest, tau) + 64.0 * kEps * cd.terms_bound) must_fire_[cd.fi] = 1;
+    }
   }
   note_state_for_metrics();
   // z is finite (checked above); only the bound remains.

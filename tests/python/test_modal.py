@@ -144,6 +144,22 @@ def test_modal_and_taylor_paths_agree_on_a_large_plant():
     assert np.abs(s.states.T - b.spikes.state_after[:5]).max() < 1e-12
 
 
+def test_twin_pairs_fire_together_in_pair_order():
+    """Identical pairs reach their thresholds at the same instant: they fire in it, in pair
+    order, never at the same time in a later instant (found by the fuzzer on the modal path,
+    where xi is formed from parts 3000x the threshold)."""
+    plant = ns.Plant([[-1.0, -2.2499885557335775], [0.0, 0.0]], [[-1.0], [-1.0]], [[-1.0, 1.2813000686655984]])
+    pairs = [ns.NeuronPair(alpha=1.0, mu=0.0, delta=0.1)] * 3
+    xi0 = [[0.0, 0.0], [0.0, 0.018979171435111009], [0.0, 0.0]]
+    for flow in ("modal", "taylor"):
+        res = ns.simulate(plant, pairs, 3.7666729228656441, [4.9763485160601206, 0.0], initial_potentials=xi0,
+                          max_jumps=2000, flow=flow)
+        t, order = res.spikes.time, 2 * res.spikes.pair + res.spikes.neuron
+        same = t[1:] == t[:-1]
+        assert same.sum() > 100  # pairs 0 and 2 always fire together
+        assert np.all(order[1:][same] > order[:-1][same]), flow
+
+
 def test_flow_argument_is_checked():
     plant = stiff(1e6)
     with pytest.raises(ValueError, match="flow must be one of"):

@@ -129,6 +129,7 @@ class Simulator {
   std::vector<ExpTerm> neg_terms_;  // an output's terms with its sign applied
   std::vector<double> poly_;
   std::vector<Candidate> cands_;
+  int ncand_ = 0;  // candidates of the last threshold search
   SpikeLog spikes_;
   SegmentLog segments_;
   Metrics metrics_;
