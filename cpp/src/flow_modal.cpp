@@ -397,7 +397,7 @@ void Flow::evaluate_modal(double tau, double* z) const {
   }
 }
 
-void Flow::after_kick(const double* z, int input, double kick) {
+void Flow::after_kick_modal(const double* z, int input, double kick) {
   if (!kick_ok_) {
     cache_valid_ = false;
     return;
@@ -406,8 +406,7 @@ void Flow::after_kick(const double* z, int input, double kick) {
   std::copy(z, z + n_, x_cache_.begin());
 }
 
-void Flow::remember(const double* z) {
-  if (!modal_) return;
+void Flow::remember_modal(const double* z) {
   std::copy(z, z + n_, x_cache_.begin());
   phi_cache_ = phi_eval_;
   cache_valid_ = true;

@@ -109,13 +109,17 @@ class Flow {
   // After evaluate, when z (its output) is the state the next step starts from: the modal path
   // keeps the modes it evaluated, so that the next step starts from them exactly instead of
   // projecting z again (a projection costs a few ulps of the state each time).
-  void remember(const double* z);
+  void remember(const double* z) {
+    if (modal_) remember_modal(z);
+  }
   // Around a jump x += kick B[:, input]: the modes kept by remember() follow it by the kick's
   // own projection (exact columns V^-1 B, formed once), so the state is not projected again.
   void before_kick(const double* z) {
     kick_ok_ = modal_ && cache_valid_ && std::equal(z, z + n_, x_cache_.begin());
   }
-  void after_kick(const double* z, int input, double kick);
+  void after_kick(const double* z, int input, double kick) {
+    if (modal_) after_kick_modal(z, input, kick);
+  }
 
   // Modal path, after expand_outputs: where an output starts at a zero (a switch) while fast
   // modes still move it, the step must be short enough for every mode to be in the Taylor
@@ -247,6 +251,8 @@ class Flow {
   Eigen::MatrixXd Ymag_;  // (kMaxOrder + 1) x nw: magnitudes summed into each output coefficient
   double shorter_ = std::numeric_limits<double>::infinity();
   bool try_modal(FlowMethod method);
+  void remember_modal(const double* z);
+  void after_kick_modal(const double* z, int input, double kick);
   void expand_outputs_modal(const double* z, double h);
   void modal_order(int m);  // output coefficients of order m from the Taylor modes
   void expand_potentials_modal(const std::int8_t* sign);
