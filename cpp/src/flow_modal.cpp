@@ -111,12 +111,23 @@ bool Flow::try_modal(FlowMethod method) {
             Cm_(src_[static_cast<std::size_t>(q)], static_cast<Eigen::Index>(j)) /
             (lam_[j] + mu_[static_cast<std::size_t>(q)]);
   phi_.assign(nm, 0.0);
-  pw_.assign(nm, 0.0);
-  pa_.assign(nm, 0.0);
+  lr_.resize(nm_);
+  li_.resize(nm_);
+  rho_.resize(nm_);
+  for (std::size_t j = 0; j < nm; ++j) {
+    lr_[static_cast<Eigen::Index>(j)] = lam_[j].real();
+    li_[static_cast<Eigen::Index>(j)] = lam_[j].imag();
+    rho_[static_cast<Eigen::Index>(j)] = rho1_[j];
+  }
+  pr_.setZero(nm_);
+  pi_.setZero(nm_);
+  pa_.setZero(nm_);
+  tmp_.setZero(nm_);
   phi_eval_.assign(nm, 0.0);
   phi_cache_.assign(nm, 0.0);
-  u_.assign(static_cast<std::size_t>(nw_) * nm, 0.0);
-  ua_.assign(static_cast<std::size_t>(nw_) * nm, 0.0);
+  ur_.setZero(nm_, nw_);
+  ui_.setZero(nm_, nw_);
+  ua_.setZero(nm_, nw_);
   x_cache_.assign(static_cast<std::size_t>(n_), 0.0);
   f_eval_.setZero(n_);
   exp_.assign(nm, 0);
@@ -159,23 +170,28 @@ void Flow::expand_outputs_modal(const double* z, double h) {
   // This step's exponential modes: fast ones that the series of a step this long cannot carry.
   for (std::size_t j = 0; j < nm; ++j) {
     exp_[j] = fast_[j] && rho1_[j] * h > 1.0;
-    pw_[j] = exp_[j] ? 0.0 : 1.0;
-    pa_[j] = exp_[j] ? 0.0 : 1.0;
+    const Eigen::Index jj = static_cast<Eigen::Index>(j);
+    pr_[jj] = exp_[j] ? 0.0 : 1.0;
+    pi_[jj] = 0.0;
+    pa_[jj] = pr_[jj];
   }
   double peak = 0.0;
   for (Eigen::Index w = 0; w < nw_; ++w) {
     const std::size_t wi = static_cast<std::size_t>(w);
-    std::complex<double>* u = u_.data() + wi * nm;
-    double* ua = ua_.data() + wi * nm;
+    double* ur = ur_.col(w).data();
+    double* ui = ui_.col(w).data();
+    double* ua = ua_.col(w).data();
     double total = 0.0, slow_mag = 0.0, y0 = 0.0, fast0 = 0.0;
     for (std::size_t j = 0; j < nm; ++j) {
-      u[j] = Cm_(w, static_cast<Eigen::Index>(j)) * phi_[j];
-      ua[j] = mag(u[j]);
+      const std::complex<double> u = Cm_(w, static_cast<Eigen::Index>(j)) * phi_[j];
+      ur[j] = u.real();
+      ui[j] = u.imag();
+      ua[j] = mag(u);
       total += ua[j];
       if (exp_[j]) {
-        fast0 += u[j].real();
+        fast0 += u.real();
       } else {
-        y0 += u[j].real();
+        y0 += u.real();
         slow_mag += ua[j];
       }
     }
@@ -190,7 +206,7 @@ void Flow::expand_outputs_modal(const double* z, double h) {
       if (ua[j] <= kFold * total) {
         fold += ua[j];
       } else {
-        terms[count++] = term(u[j], lam_[j], h);
+        terms[count++] = term({ur[j], ui[j]}, lam_[j], h);
         bound += ua[j];
       }
     }
@@ -234,24 +250,16 @@ void Flow::expand_outputs_modal(const double* z, double h) {
 }
 
 void Flow::modal_order(int m) {
-  const std::size_t nm = static_cast<std::size_t>(nm_);
+  // (lambda h)^m / m! from order m - 1, all modes at once (the exponential modes' zeros stay
+  // zero); then each output's coefficient and the magnitudes summed into it.
   const double hm = h_ * (1.0 / m);
-  for (std::size_t j = 0; j < nm; ++j) {
-    if (exp_[j]) continue;
-    pw_[j] *= lam_[j] * hm;
-    pa_[j] *= rho1_[j] * hm;
-  }
+  tmp_ = (pr_ * lr_ - pi_ * li_) * hm;
+  pi_ = (pr_ * li_ + pi_ * lr_) * hm;
+  pr_ = tmp_;
+  pa_ *= rho_ * hm;
   for (Eigen::Index w = 0; w < nw_; ++w) {
-    const std::size_t wi = static_cast<std::size_t>(w);
-    const std::complex<double>* u = u_.data() + wi * nm;
-    const double* ua = ua_.data() + wi * nm;
-    double y = 0.0, s = 0.0;
-    for (std::size_t j = 0; j < nm; ++j) {
-      y += u[j].real() * pw_[j].real() - u[j].imag() * pw_[j].imag();
-      s += ua[j] * pa_[j];
-    }
-    Y_(m, w) = y;
-    Ymag_(m, w) = s;
+    Y_(m, w) = (ur_.col(w) * pr_ - ui_.col(w) * pi_).sum();
+    Ymag_(m, w) = (ua_.col(w) * pa_).sum();
   }
 }
 
@@ -327,12 +335,12 @@ void Flow::finish_modal(int p) {
   double total = 0.0;
   for (Eigen::Index w = 0; w < nw_; ++w) {
     const std::size_t wi = static_cast<std::size_t>(w);
-    const double* ua = ua_.data() + wi * nm;
+    const double* ua = ua_.col(w).data();
     double t = 0.0;
     for (std::size_t j = 0; j < nm; ++j) {
-      if (exp_[j]) continue;
+      if (exp_[j]) continue;  // not in the series (and its x may exceed 1)
       const double x = rho1_[j] * h_ / (p + 1);
-      t += ua[j] * pa_[j] * x / (1.0 - x);
+      t += ua[j] * pa_[static_cast<Eigen::Index>(j)] * x / (1.0 - x);
     }
     ytail_[wi] = t;
     yrad_[wi] = t + out_fold_[wi];

@@ -235,11 +235,15 @@ class Flow {
   double max_rate_ = 0.0;                  // largest |lambda|
   Eigen::MatrixXcd Cm_;  // nw x modes: y_w = Re sum_j Cm(w, j) phi_j
   Eigen::MatrixXcd Gq_;  // potentials x modes: Cm(src, j) / (lambda_j + mu_q), fast modes
-  std::vector<std::complex<double>> phi_, pw_, u_;  // modes at the start, (lambda h)^m / m!, Cm phi
+  std::vector<std::complex<double>> phi_;  // modes at the start of the step
+  // By components, for vectorised loops over the modes: lambda, (lambda h)^m / m! (zero for the
+  // step's exponential modes), its magnitude |lambda h|^m / m!, and |lambda|.
+  Eigen::ArrayXd lr_, li_, pr_, pi_, pa_, rho_, tmp_;
+  // Per watched output (columns): u = Cm phi by components, and |Re u| + |Im u|, a bound of
+  // each mode's share of the output.
+  Eigen::ArrayXXd ur_, ui_, ua_;
   mutable std::vector<std::complex<double>> phi_eval_;  // modes where evaluate was last called
   std::vector<std::complex<double>> phi_cache_;
-  std::vector<double> pa_;  // |lambda h|^m / m! per mode, the magnitude of pw_
-  std::vector<double> ua_;  // |Re| + |Im| of u_, nw x modes: a bound of each term's size
   std::vector<double> x_cache_;
   bool cache_valid_ = false, kick_ok_ = false;
   Eigen::MatrixXcd VinvB_;  // modes x inputs: the projection of each kick direction
