@@ -49,6 +49,18 @@ RTOL = 1e-10
 REFERENCE_SPIKES = 10  # spikes compared with the reference
 REFERENCE_BUDGET = 4e4  # reference grid steps allowed per row: ||M|| t / hfac
 REFERENCE_MAX_STATES = 8  # mpmath's expm costs O(n^3) at 40 digits
+MODAL_REFERENCE_MAX_STATES = 32  # the modal oracle (mpmath.eig, no grid): about 4 s at n = 32
+
+
+def _modal_reference():
+    """tests/python/reference_modal.py's reference_spikes: exact flows of a diagonalisable plant
+    at any stiffness (the grid oracle steps 1/(4 ||M||))."""
+    path = TOOLS.parent / "tests" / "python" / "reference_modal.py"
+    spec = importlib.util.spec_from_file_location("neurospike_reference_modal", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(spec.name, module)
+    spec.loader.exec_module(module)
+    return module.reference_spikes
 MAX_PEER_STATES = 64  # scipy beyond this only with --full (minutes per run)
 
 
@@ -116,12 +128,21 @@ def measure(key: str, build, *, with_peers: bool, with_reference: bool, repeats:
                                              loop=loop), 3 if repeats > 1 else 1)
         row["scipy"] = t_sp / max(len(scipy_spikes), 1)
         row["scipy_spikes"] = len(scipy_spikes)
-    if with_reference and len(got) > 0 and plant.nstates <= REFERENCE_MAX_STATES:
+    if with_reference and len(got) > 0 and plant.nstates <= max(REFERENCE_MAX_STATES, MODAL_REFERENCE_MAX_STATES):
         k = min(REFERENCE_SPIKES, len(got))
         horizon = got.time[k - 1] if k == len(got) else 0.5 * (got.time[k - 1] + got.time[k])
         M = max(np.abs(A).sum(axis=1).max(), max(p.mu[0] + np.abs(C[p.output]).sum() for p in pairs))
-        if M * horizon / 0.25 <= REFERENCE_BUDGET:
+        rows = None
+        if plant.nstates <= REFERENCE_MAX_STATES and M * horizon / 0.25 <= REFERENCE_BUDGET:
             rows = peers.load_reference()(A, B, C, dpairs, x0, horizon)
+            row["ref"] = "grid"
+        else:
+            try:
+                rows = _modal_reference()(A.tolist(), B.tolist(), C.tolist(), dpairs, list(map(float, x0)), horizon)
+                row["ref"] = "modal"
+            except ValueError:  # defective or ill-conditioned: no modal oracle
+                rows = None
+        if rows is not None:
             ref = peers.Spikes.from_list([(float(t), int(p), int(l)) for t, p, l in rows])
             c = peers.compare(ref, got.until(horizon))
             row["ns_err"] = c.max_error if c.sequence_ok else math.inf
@@ -190,7 +211,8 @@ def main(argv: list | None = None) -> int:
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",)
     print(table(rows))
     print(f"\nrtol {RTOL:g}; errors: max |t - t_ref| over the first {REFERENCE_SPIKES} spikes against the "
-          f"mpmath reference; load average {' '.join(f'{v:.2f}' for v in load)}; {time.perf_counter() - t0:.0f} s")
+          f"mpmath references (the grid oracle where affordable, else the modal one up to n = "
+          f"{MODAL_REFERENCE_MAX_STATES}); load average {' '.join(f'{v:.2f}' for v in load)}; {time.perf_counter() - t0:.0f} s")
     if not ok:
         print("CORRECTNESS FAILURE: neurospike differs from the reference by more than 1e-12")
     return 0 if ok else 1
