@@ -2,6 +2,7 @@
 
 #include "neurospike/balance.hpp"
 
+#include "flow_rules.hpp"
 #include "simd.hpp"
 
 #include <algorithm>
@@ -13,15 +14,7 @@ namespace neurospike {
 
 namespace {
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
-// A Taylor coefficient below this fraction of the largest one no longer changes a sum in
-// double precision; the expansion stops there and the rest goes into the tail bound.
-constexpr double kNegligible = 0x1p-57;
-// Coefficients of a watched output smaller than this many ulps of the magnitudes that were
-// summed to form them are rounding noise: the output is treated as vanishing to that order.
-constexpr double kSignificance = 64.0 * kEps;
-// See Flow::refine.
-constexpr double kAdequate = 0x1p-50;
+using namespace flow_rules;
 
 // 1/m for the recurrences' h/m: a multiplication is several times cheaper than a division in
 // the innermost loops, at the cost of one extra rounding (covered by the significance margin).

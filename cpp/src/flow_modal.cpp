@@ -2,6 +2,8 @@
 // series of the slow modes plus exponentials of the fast ones.
 #include "neurospike/flow.hpp"
 
+#include "flow_rules.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -10,12 +12,7 @@ namespace neurospike {
 
 namespace {
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
-// As in flow.cpp: the expansion's stopping rule, the significance of an output coefficient
-// against the magnitudes summed to form it, and the adequacy of a tail against its function.
-constexpr double kNegligible = 0x1p-57;
-constexpr double kSignificance = 64.0 * kEps;
-constexpr double kAdequate = 0x1p-50;
+using namespace flow_rules;
 // A fast mode's term smaller than this fraction of the magnitudes its event function is
 // formed from is not searched but added to the function's enclosure: it is far below the
 // function's own rounding (kSignificance), and it spares the search an exponential per test.

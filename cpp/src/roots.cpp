@@ -407,6 +407,33 @@ double polish_terms(const double* d, int deg, double x0, double w, const ExpTerm
   return s;
 }
 
+// The pending intervals of a search: depth first, left half first; halving from T down to
+// the rounding resolution takes fewer than 80 levels and each level leaves at most one
+// pending right half.
+struct Search {
+  struct Interval {
+    double a, b;
+  };
+  Interval stack[192];
+  int top = 0;
+  double floor_width;  // below this width the search has reached rounding resolution
+  explicit Search(double T) : floor_width(8.0 * kEps * T * 1e-6) { stack[top++] = {0.0, T}; }
+};
+
+// Enclosure e of the polynomial c at s: fixed + rel (q0 + sum_{m>=1} |c_m| s^m). It grows
+// with s, so on [a, b] it is largest at b.
+struct RadiusAt {
+  const double* c;
+  int deg;
+  const Enclosure& e;
+  double operator()(double s) const {
+    if (!(e.rel > 0.0) || s == 0.0) return e.fixed + e.rel * e.q0;
+    double q = std::abs(c[deg]);
+    for (int m = deg - 1; m >= 1; --m) q = q * s + std::abs(c[m]);
+    return e.fixed + e.rel * (e.q0 + q * s);
+  }
+};
+
 }  // namespace
 
 void eval3(const double* c, int deg, double s, double& v, double& dv, double& d2v) {
@@ -427,28 +454,17 @@ void taylor_shift(const double* c, int deg, double a, double* d) {
 }
 
 bool first_nonpositive(const double* c, int deg, const Enclosure& e, double T, double& root) {
-  struct Interval {
-    double a, b;
-  };
-  // Depth-first, left half first; halving from T down to the rounding resolution takes
-  // fewer than 80 levels and each level leaves at most one pending right half.
-  Interval stack[192];
-  int top = 0;
-  stack[top++] = {0.0, T};
+  Search sr(T);
+  auto& stack = sr.stack;
+  int& top = sr.top;
   double shifted[kMaxOrder + 1];
-  const double floor_width = 8.0 * kEps * T * 1e-6;
-  // The enclosure at s grows with s: on [a, b] it is largest at b.
+  const double floor_width = sr.floor_width;
   const bool relative = e.rel > 0.0;
-  auto radius = [&](double s) {
-    if (!relative || s == 0.0) return e.fixed + e.rel * e.q0;
-    double q = std::abs(c[deg]);
-    for (int m = deg - 1; m >= 1; --m) q = q * s + std::abs(c[m]);
-    return e.fixed + e.rel * (e.q0 + q * s);
-  };
+  const RadiusAt radius{c, deg, e};
   const double r0 = radius(0.0);
 
   while (top > 0) {
-    const Interval iv = stack[--top];
+    const Search::Interval iv = stack[--top];
     const double w = iv.b - iv.a;
     const double* d = c;
     if (iv.a != 0.0) {
@@ -505,23 +521,13 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, double T, d
 bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTerm* terms, int nterms,
                        double T, double& root) {
   if (nterms <= 0) return first_nonpositive(c, deg, e, T, root);
-  struct Interval {
-    double a, b;
-  };
-  // As in the polynomial search: depth first, left half first, at most one pending right half
-  // per level.
-  Interval stack[192];
-  int top = 0;
-  stack[top++] = {0.0, T};
+  Search sr(T);
+  auto& stack = sr.stack;
+  int& top = sr.top;
   double shifted[kMaxOrder + 1];
-  const double floor_width = 8.0 * kEps * T * 1e-6;
+  const double floor_width = sr.floor_width;
   const bool relative = e.rel > 0.0;
-  auto radius = [&](double s) {
-    if (!relative || s == 0.0) return e.fixed + e.rel * e.q0;
-    double q = std::abs(c[deg]);
-    for (int m = deg - 1; m >= 1; --m) q = q * s + std::abs(c[m]);
-    return e.fixed + e.rel * (e.q0 + q * s);
-  };
+  const RadiusAt radius{c, deg, e};
   const double r0 = radius(0.0);
   double under = 0.0, dunder = 0.0;  // what the flushing of underflow may hide, in f and f'
   for (int i = 0; i < nterms; ++i) {
@@ -530,7 +536,7 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTe
   }
 
   while (top > 0) {
-    const Interval iv = stack[--top];
+    const Search::Interval iv = stack[--top];
     const double w = iv.b - iv.a;
     const double* d = c;
     if (iv.a != 0.0) {
