@@ -277,3 +277,45 @@ TEST(ModalFlow, ModalIsRefusedWhereItDoesNotApply) {
   EXPECT_FALSE(Flow(random_plant(16, 1, 5), FlowMethod::Auto).modal());
   EXPECT_TRUE(Flow(random_plant(32, 1, 5), FlowMethod::Auto).modal());
 }
+
+TEST(ModalFlow, RandomStiffPlantsSpikeAsOnTheTaylorPath) {
+  // Two different computations of the same arcs: random plants of 2-4 states with eigenvalues
+  // spread up to 1e4 (affordable on the Taylor path), one or two pairs, random parameters.
+  // The same first 20 spikes, to 1e-11 of the horizon; a skipped or extra event would differ.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int compared = 0, modal_runs = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const int n = 2 + static_cast<int>(u(rng) * 3);
+    std::vector<double> lam;
+    lam.push_back(u(rng) < 0.5 ? 0.5 : -0.3);
+    for (int i = 1; i < n; ++i) lam.push_back(-std::pow(10.0, 4.0 * u(rng)));
+    System s = stiff_plant(lam, static_cast<unsigned>(100 + trial), 0.2 + u(rng));
+    s.pairs[0].delta[0] = 0.02 + 0.1 * u(rng);
+    s.pairs[0].delta[1] = 0.02 + 0.1 * u(rng);
+    s.pairs[0].alpha[0] = 0.05 + 0.3 * u(rng);
+    s.pairs[0].alpha[1] = 0.05 + 0.3 * u(rng);
+    if (u(rng) < 0.3) s.pairs.push_back(s.pairs[0]);  // a twin pair: simultaneous spikes
+    Eigen::VectorXd x0(n);
+    for (int i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
+    const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(s.npairs(), 2);
+    Options ot = opts(1.0, FlowMethod::Taylor), om = opts(1.0, FlowMethod::Modal);
+    ot.max_jumps = om.max_jumps = 60;
+    Simulator a(s, x0, xi0, ot);
+    Simulator b(s, x0, xi0, om);
+    a.advance_to(1.0);
+    b.advance_to(1.0);
+    ASSERT_TRUE(b.flow().modal());
+    modal_runs += 1;
+    const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
+    ASSERT_GE(b.spikes().size(), N) << trial;
+    for (std::size_t i = 0; i < N; ++i) {
+      ASSERT_EQ(a.spikes().pair[i], b.spikes().pair[i]) << trial << " " << i;
+      ASSERT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
+      ASSERT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
+    }
+    compared += static_cast<int>(N);
+  }
+  EXPECT_EQ(modal_runs, 400);
+  EXPECT_GT(compared, 1500);
+}
