@@ -274,7 +274,7 @@ void bind_simulator(py::module_& m) {
              "Taylor model of the augmented system, steps with h ||M||_inf <= 1")
       .value("MODAL", FlowMethod::Modal,
              "modal coordinates, every mode in closed form; steps set by the slow modes and the "
-             "leaks (needs a well-conditioned eigenvector basis and no disturbance or noise)")
+             "leaks (needs a well-conditioned eigenvector basis)")
       .finalize();
 
   bind_metrics(m);

@@ -156,13 +156,16 @@ Flow::Flow(const System& system, FlowMethod method)
   set_piece(0.0);
   if (method != FlowMethod::Taylor && !try_modal(method) && method == FlowMethod::Modal)
     throw std::invalid_argument(
-        "flow='modal' needs a plant without disturbance or noise whose A is diagonalisable with "
-        "an eigenvector basis of condition number below 1e4 (after balancing)");
+        "flow='modal' needs a plant whose A is diagonalisable with an eigenvector basis of "
+        "condition number below 1e4 (after balancing)");
 }
 
 void Flow::set_piece(double t) {
   piece_start_ = t;
-  if (modal_) return;  // signal-free: one piece, its step fixed by the modes
+  if (modal_) {  // the step is fixed by the modes; the signals only force them
+    if (signals_) set_piece_modal(t);
+    return;
+  }
   if (signals_) {
     if (!sys_->disturbance.empty()) {
       sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v0_, v1_);

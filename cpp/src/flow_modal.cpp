@@ -38,7 +38,6 @@ inline ExpTerm term(std::complex<double> K, std::complex<double> lambda, double 
 }  // namespace
 
 bool Flow::try_modal(FlowMethod method) {
-  if (signals_) return false;
   double mu_max = 0.0;
   for (double m : mu_) mu_max = std::max(mu_max, m);
   // Small plants gain only from fast modes that lengthen the step 4x: that needs the leaks
@@ -138,6 +137,33 @@ bool Flow::try_modal(FlowMethod method) {
   pot_bound_.assign(static_cast<std::size_t>(P), 0.0);
   pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
   Ymag_.setZero(kMaxOrder + 1, nw_);
+  forced_ = signals_ && !sys_->disturbance.empty();
+  b0_.assign(nm, 0.0);
+  b1_.assign(nm, 0.0);
+  beta_.assign(nm, 0.0);
+  P0_.assign(nm, 0.0);
+  P1_.assign(nm, 0.0);
+  hom_.assign(nm, 0.0);
+  sig1_.assign(static_cast<std::size_t>(nw_), 0.0);
+  sig1mag_.assign(static_cast<std::size_t>(nw_), 0.0);
+  qr_.setZero(nm_);
+  qi_.setZero(nm_);
+  qa_.setZero(nm_);
+  u1r_.setZero(nm_, nw_);
+  u1i_.setZero(nm_, nw_);
+  u1a_.setZero(nm_, nw_);
+  u2r_.setZero(nm_, nw_);
+  u2i_.setZero(nm_, nw_);
+  u2a_.setZero(nm_, nw_);
+  if (forced_) {
+    const Eigen::MatrixXd VE = mb_->Vinv * sys_->E;
+    VinvE_.resize(nm_, VE.cols());
+    for (std::size_t j = 0; j < nm; ++j) {
+      const Mode& md = mb_->modes[j];
+      for (Eigen::Index c = 0; c < VE.cols(); ++c)
+        VinvE_(static_cast<Eigen::Index>(j), c) = {VE(md.col, c), md.pair ? VE(md.col + 1, c) : 0.0};
+    }
+  }
   const Eigen::MatrixXd VB = mb_->Vinv * sys_->B;
   VinvB_.resize(nm_, VB.cols());
   for (std::size_t j = 0; j < nm; ++j) {
@@ -145,7 +171,21 @@ bool Flow::try_modal(FlowMethod method) {
     for (Eigen::Index c = 0; c < VB.cols(); ++c)
       VinvB_(static_cast<Eigen::Index>(j), c) = {VB(md.col, c), md.pair ? VB(md.col + 1, c) : 0.0};
   }
+  if (signals_) set_piece_modal(piece_start_);
   return true;
+}
+
+void Flow::set_piece_modal(double t) {
+  if (forced_) {
+    sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v0_, v1_);
+    const Eigen::VectorXcd b0 = VinvE_ * v0_.cast<std::complex<double>>();
+    const Eigen::VectorXcd b1 = VinvE_ * v1_.cast<std::complex<double>>();
+    for (Eigen::Index j = 0; j < nm_; ++j) {
+      b0_[static_cast<std::size_t>(j)] = b0[j];
+      b1_[static_cast<std::size_t>(j)] = b1[j];
+    }
+  }
+  if (!sys_->noise.empty()) sys_->noise.value_and_slope(sys_->noise.piece(t), t, w0_, w1_);
 }
 
 void Flow::expand_outputs_modal(const double* z, double h) {
@@ -164,6 +204,7 @@ void Flow::expand_outputs_modal(const double* z, double h) {
   }
   double* k0 = K_.data();
   std::copy(z + n_, z + dim_, k0 + n_);
+  const double c0 = signals_ ? z[dim_ - 1] : 0.0;
   // This step's exponential modes: fast ones that the series of a step this long cannot carry.
   for (std::size_t j = 0; j < nm; ++j) {
     exp_[j] = fast_[j] && rho1_[j] * h > 1.0;
@@ -171,6 +212,19 @@ void Flow::expand_outputs_modal(const double* z, double h) {
     pr_[jj] = exp_[j] ? 0.0 : 1.0;
     pi_[jj] = 0.0;
     pa_[jj] = pr_[jj];
+    qr_[jj] = qi_[jj] = qa_[jj] = 0.0;
+    // phi' = lambda phi + beta + b1 (t - t0) on the piece. An exponential mode is its
+    // particular solution P0 + P1 (t - t0) plus a free part that decays; the others take the
+    // forcing into their series.
+    hom_[j] = phi_[j];
+    if (forced_) {
+      beta_[j] = b0_[j] + b1_[j] * c0;
+      if (exp_[j]) {
+        P1_[j] = -b1_[j] / lam_[j];
+        P0_[j] = (P1_[j] - beta_[j]) / lam_[j];
+        hom_[j] = phi_[j] - P0_[j];
+      }
+    }
   }
   double peak = 0.0;
   for (Eigen::Index w = 0; w < nw_; ++w) {
@@ -179,8 +233,47 @@ void Flow::expand_outputs_modal(const double* z, double h) {
     double* ui = ui_.col(w).data();
     double* ua = ua_.col(w).data();
     double total = 0.0, slow_mag = 0.0, y0 = 0.0, fast0 = 0.0;
+    double y1 = 0.0, mag1 = 0.0;  // the signals' share of order 1
+    if (signals_) {
+      // Noise, and the exponential modes' particular solutions, in the polynomial.
+      const int o = watched_[wi];
+      y0 += w0_[o] + w1_[o] * c0;
+      slow_mag += std::abs(w0_[o]) + std::abs(w1_[o] * c0);
+      y1 += w1_[o] * h;
+      mag1 += std::abs(w1_[o]) * h;
+      if (forced_) {
+        double* u1r = u1r_.col(w).data();
+        double* u1i = u1i_.col(w).data();
+        double* u1a = u1a_.col(w).data();
+        double* u2r = u2r_.col(w).data();
+        double* u2i = u2i_.col(w).data();
+        double* u2a = u2a_.col(w).data();
+        for (std::size_t j = 0; j < nm; ++j) {
+          const std::complex<double> c = Cm_(w, static_cast<Eigen::Index>(j));
+          if (exp_[j]) {
+            const std::complex<double> p0 = c * P0_[j], p1 = c * P1_[j] * h;
+            y0 += p0.real();
+            slow_mag += mag(p0);
+            y1 += p1.real();
+            mag1 += mag(p1);
+            u1r[j] = u1i[j] = u1a[j] = u2r[j] = u2i[j] = u2a[j] = 0.0;
+          } else {
+            const std::complex<double> a = c * beta_[j], b = c * b1_[j];
+            u1r[j] = a.real();
+            u1i[j] = a.imag();
+            u1a[j] = mag(a);
+            u2r[j] = b.real();
+            u2i[j] = b.imag();
+            u2a[j] = mag(b);
+          }
+        }
+      }
+      total += slow_mag;
+    }
+    sig1_[wi] = y1;
+    sig1mag_[wi] = mag1;
     for (std::size_t j = 0; j < nm; ++j) {
-      const std::complex<double> u = Cm_(w, static_cast<Eigen::Index>(j)) * phi_[j];
+      const std::complex<double> u = Cm_(w, static_cast<Eigen::Index>(j)) * hom_[j];
       ur[j] = u.real();
       ui[j] = u.imag();
       ua[j] = mag(u);
@@ -223,13 +316,14 @@ void Flow::expand_outputs_modal(const double* z, double h) {
     }
   }
   if (shorter_ < h) return;
+  const int min_order = signals_ ? 3 : 1;  // the forcing reaches order 2
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
     modal_order(m);
     double size = 0.0;
     for (Eigen::Index w = 0; w < nw_; ++w) size = std::max(size, Ymag_(m, w));
     peak = std::max(peak, size);
-    if (size <= kNegligible * peak) break;
+    if (m >= min_order && size <= kNegligible * peak) break;
   }
   order_x_ = std::min(m, kMaxOrder);
   for (Eigen::Index w = 0; w < nw_; ++w) {
@@ -250,14 +344,47 @@ void Flow::modal_order(int m) {
   // (lambda h)^m / m! from order m - 1, all modes at once (the exponential modes' zeros stay
   // zero); then each output's coefficient and the magnitudes summed into it.
   const double hm = h_ * (1.0 / m);
+  if (!forced_) {
+    tmp_ = (pr_ * lr_ - pi_ * li_) * hm;
+    pi_ = (pr_ * li_ + pi_ * lr_) * hm;
+    pr_ = tmp_;
+    pa_ *= rho_ * hm;
+    for (Eigen::Index w = 0; w < nw_; ++w) {
+      Y_(m, w) = (ur_.col(w) * pr_ - ui_.col(w) * pi_).sum();
+      Ymag_(m, w) = (ua_.col(w) * pa_).sum();
+      if (m == 1 && signals_) {
+        Y_(1, w) += sig1_[static_cast<std::size_t>(w)];
+        Ymag_(1, w) += sig1mag_[static_cast<std::size_t>(w)];
+      }
+    }
+    return;
+  }
+  // With a disturbance, the series of phi' = lambda phi + beta + b1 s from phi0:
+  // phi_m = phi0 P_m + beta (h/m) P_{m-1} + b1 h^2 / (m (m - 1)) P_{m-2}, P_k = (lambda h)^k / k!.
+  // pr_/pi_ hold P_{m-1} on entry and qr_/qi_ P_{m-2}; afterwards P_m and P_{m-1}.
+  Eigen::ArrayXd p1r = pr_, p1i = pi_, p1a = pa_;
   tmp_ = (pr_ * lr_ - pi_ * li_) * hm;
   pi_ = (pr_ * li_ + pi_ * lr_) * hm;
   pr_ = tmp_;
   pa_ *= rho_ * hm;
+  const double k1 = h_ / m, k2 = m >= 2 ? h_ * h_ / (m * (m - 1.0)) : 0.0;
   for (Eigen::Index w = 0; w < nw_; ++w) {
-    Y_(m, w) = (ur_.col(w) * pr_ - ui_.col(w) * pi_).sum();
-    Ymag_(m, w) = (ua_.col(w) * pa_).sum();
+    double y = (ur_.col(w) * pr_ - ui_.col(w) * pi_).sum() + k1 * (u1r_.col(w) * p1r - u1i_.col(w) * p1i).sum();
+    double s = (ua_.col(w) * pa_).sum() + k1 * (u1a_.col(w) * p1a).sum();
+    if (m >= 2) {
+      y += k2 * (u2r_.col(w) * qr_ - u2i_.col(w) * qi_).sum();
+      s += k2 * (u2a_.col(w) * qa_).sum();
+    }
+    if (m == 1) {
+      y += sig1_[static_cast<std::size_t>(w)];
+      s += sig1mag_[static_cast<std::size_t>(w)];
+    }
+    Y_(m, w) = y;
+    Ymag_(m, w) = s;
   }
+  qr_ = p1r;
+  qi_ = p1i;
+  qa_ = p1a;
 }
 
 void Flow::expand_potentials_modal(const std::int8_t* sign) {
@@ -278,7 +405,7 @@ void Flow::expand_potentials_modal(const std::int8_t* sign) {
       for (std::size_t j = 0; j < nm; ++j) {
         if (!exp_[j]) continue;
         // xi's fast part Re(D e^{lambda t}); its threshold function delta - xi has -D.
-        const std::complex<double> D = d * Gq_(q, static_cast<Eigen::Index>(j)) * phi_[j];
+        const std::complex<double> D = d * Gq_(q, static_cast<Eigen::Index>(j)) * hom_[j];
         fast0 += D.real();
         const double a = mag(D);
         if (a <= kFold * scale) {
@@ -336,8 +463,14 @@ void Flow::finish_modal(int p) {
     double t = 0.0;
     for (std::size_t j = 0; j < nm; ++j) {
       if (exp_[j]) continue;  // not in the series (and its x may exceed 1)
+      const Eigen::Index jj = static_cast<Eigen::Index>(j);
       const double x = rho1_[j] * h_ / (p + 1);
-      t += ua[j] * pa_[static_cast<Eigen::Index>(j)] * x / (1.0 - x);
+      t += ua[j] * pa_[jj] * x / (1.0 - x);
+      if (forced_) {
+        // The forcing's series beyond p: its first terms are (h/(p+1)) P_p and
+        // h^2/(p (p+1)) P_{p-1} in magnitude, each term at most x times the one before.
+        t += (u1a_(jj, w) * pa_[jj] * h_ / (p + 1) + u2a_(jj, w) * qa_[jj] * h_ * h_ / (p * (p + 1.0))) / (1.0 - x);
+      }
     }
     ytail_[wi] = t;
     yrad_[wi] = t + out_fold_[wi];
@@ -374,21 +507,56 @@ bool Flow::refine_modal() {
   return true;
 }
 
+namespace {
+
+// phi1(z) = (e^z - 1) / z and phi2(z) = (e^z - 1 - z) / z^2, the forced response's shape:
+// by their series near 0, where the closed forms cancel.
+void phi12(std::complex<double> z, std::complex<double>& p1, std::complex<double>& p2) {
+  if (std::abs(z) < 1.0) {
+    std::complex<double> term = 1.0, s1 = 0.0, s2 = 0.0;  // term = z^k / k!
+    for (int k = 0; k <= 26; ++k) {
+      // z^k / (k + 1)! and z^k / (k + 2)!
+      s1 += term / (k + 1.0);
+      s2 += term / ((k + 1.0) * (k + 2.0));
+      term *= z / (k + 1.0);
+    }
+    p1 = s1;
+    p2 = s2;
+  } else {
+    const std::complex<double> e = std::exp(z);
+    p1 = (e - 1.0) / z;
+    p2 = (e - 1.0 - z) / (z * z);
+  }
+}
+
+}  // namespace
+
 void Flow::evaluate_modal(double tau, double* z) const {
   const std::size_t nm = static_cast<std::size_t>(nm_);
   const double t = h_ * tau;
   for (std::size_t j = 0; j < nm; ++j) {
     const Mode& md = mb_->modes[j];
+    std::complex<double> e;
     if (md.pair) {
-      const double e = std::exp(lam_[j].real() * t);
+      const double r = std::exp(lam_[j].real() * t);
       const double a = lam_[j].imag() * t;
-      phi_eval_[j] = phi_[j] * std::complex<double>(e * std::cos(a), e * std::sin(a));
-      f_eval_[md.col] = phi_eval_[j].real();
-      f_eval_[md.col + 1] = phi_eval_[j].imag();
+      e = {r * std::cos(a), r * std::sin(a)};
     } else {
-      phi_eval_[j] = phi_[j].real() * std::exp(lam_[j].real() * t);
-      f_eval_[md.col] = phi_eval_[j].real();
+      e = std::exp(lam_[j].real() * t);
     }
+    std::complex<double> v = hom_[j] * e;
+    if (forced_) {
+      if (exp_[j]) {
+        v += P0_[j] + P1_[j] * t;
+      } else {
+        std::complex<double> p1, p2;
+        phi12(lam_[j] * t, p1, p2);
+        v += beta_[j] * t * p1 + b1_[j] * (t * t) * p2;
+      }
+    }
+    phi_eval_[j] = v;
+    f_eval_[md.col] = v.real();
+    if (md.pair) f_eval_[md.col + 1] = v.imag();
   }
   Eigen::Map<Eigen::VectorXd>(z, n_).noalias() = mb_->V * f_eval_;
   for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
@@ -397,9 +565,14 @@ void Flow::evaluate_modal(double tau, double* z) const {
     for (int m = order_ - 1; m >= 0; --m) v = v * tau + coeff(m)[n_ + q];
     if (drive_[qi] != 0.0)
       for (std::size_t j = 0; j < nm; ++j)
-        if (exp_[j]) v += drive_[qi] * (Gq_(q, static_cast<Eigen::Index>(j)) * phi_eval_[j]).real();
+        if (exp_[j]) {
+          // The free part of the exponential mode, hom e^{lambda t}, as in expand_potentials.
+          const std::complex<double> free = forced_ ? phi_eval_[j] - P0_[j] - P1_[j] * t : phi_eval_[j];
+          v += drive_[qi] * (Gq_(q, static_cast<Eigen::Index>(j)) * free).real();
+        }
     z[n_ + q] = v;
   }
+  if (signals_) z[dim_ - 1] = K_.data()[dim_ - 1] + t;
 }
 
 void Flow::after_kick_modal(const double* z, int input, double kick) {

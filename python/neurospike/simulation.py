@@ -192,8 +192,6 @@ def _validate(plant: Any, pairs: Any, t_final: Any, initial_state: Any, initial_
     run.disturbance, run.noise = disturbance, noise
     run.record = bool(record_events)
     run.flow = engine.flow_method(flow)
-    if flow == "modal" and run.E is not None:
-        raise ValueError("flow='modal' does not take a disturbance or noise: use flow='auto' or 'taylor'")
     return run
 
 
@@ -352,9 +350,9 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         closed loop's matrix). "modal": in the plant's eigenvector basis, every mode in closed
         form, steps set by the slow modes and the leaks only; fast decaying modes (stiffness)
         cost nothing, and a step costs O(n) per output and order instead of O(n^2). It needs a
-        diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4,
-        and no disturbance or noise (ValueError otherwise); its results are exact to about
-        cond(V) ulps, the Taylor path's to a few. "auto" takes "modal" where it applies and
+        diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4
+        (ValueError otherwise); its results are exact to about cond(V) ulps, the Taylor
+        path's to a few. Disturbance and noise are taken on either path. "auto" takes "modal" where it applies and
         pays (n >= 32, or fast modes that make the steps 4x longer), else "taylor";
         :attr:`Simulator.flow` tells which.
 

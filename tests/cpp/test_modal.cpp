@@ -264,18 +264,78 @@ TEST(ModalFlow, ModalIsRefusedWhereItDoesNotApply) {
   jordan.pairs = {pair(0.1, 0.5, 0.1)};
   EXPECT_THROW(Flow(jordan, FlowMethod::Modal), std::invalid_argument);
   EXPECT_FALSE(Flow(jordan, FlowMethod::Auto).modal());
+  // Signals force the modes; a stiff plant with them still takes the modal path.
   System signals = stiff_plant({1.0, -1e6}, 2);
   signals.E = Eigen::MatrixXd::Ones(2, 1);
   signals.disturbance.times = Eigen::VectorXd::Zero(1);
   signals.disturbance.values = Eigen::MatrixXd::Constant(1, 1, 0.3);
-  EXPECT_THROW(Flow(signals, FlowMethod::Modal), std::invalid_argument);
-  EXPECT_FALSE(Flow(signals, FlowMethod::Auto).modal());
+  EXPECT_TRUE(Flow(signals, FlowMethod::Auto).modal());
   // Small plants without fast modes keep the Taylor path under Auto.
   EXPECT_FALSE(Flow(stiff_plant({1.0, -1.0, -2.0}, 3), FlowMethod::Auto).modal());
   EXPECT_TRUE(Flow(stiff_plant({1.0, -1.0, -1e3, -1e6}, 3), FlowMethod::Auto).modal());
   // Non-stiff plants take it from 32 states, where it costs half the Taylor path or less.
   EXPECT_FALSE(Flow(random_plant(16, 1, 5), FlowMethod::Auto).modal());
   EXPECT_TRUE(Flow(random_plant(32, 1, 5), FlowMethod::Auto).modal());
+}
+
+// A piecewise-linear signal with `pieces` random pieces over [0, t_final] on `channels`.
+PiecewiseLinear random_signal(std::mt19937& rng, int channels, int pieces, double t_final, double scale) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  PiecewiseLinear p;
+  p.times.resize(pieces + 1);
+  p.values.resize(pieces + 1, channels);
+  for (int k = 0; k <= pieces; ++k) {
+    p.times[k] = t_final * k / pieces;
+    for (int c = 0; c < channels; ++c) p.values(k, c) = scale * u(rng);
+  }
+  p.zero_after = (rng() & 1) != 0;
+  return p;
+}
+
+TEST(ModalFlow, StiffPlantsWithSignalsSpikeAsOnTheTaylorPath) {
+  // Disturbance (through E = B and a second direction) and measurement noise, piecewise
+  // linear: the modes' forced series, the fast modes' particular solutions and the noise in
+  // the outputs, against the Taylor path's augmented system.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    const int n = 2 + static_cast<int>(u(rng) * 3);
+    std::vector<double> lam;
+    lam.push_back(u(rng) < 0.5 ? 0.5 : -0.3);
+    for (int i = 1; i < n; ++i) lam.push_back(-std::pow(10.0, 4.0 * u(rng)));
+    System s = stiff_plant(lam, static_cast<unsigned>(300 + trial), 0.2 + u(rng));
+    const int kind = trial % 3;  // disturbance, noise, both
+    if (kind != 1) {
+      s.E.resize(n, 2);
+      s.E.col(0) = s.B.col(0);
+      for (int i = 0; i < n; ++i) s.E(i, 1) = u(rng) - 0.5;
+      s.disturbance = random_signal(rng, 2, 1 + static_cast<int>(u(rng) * 4), 1.0, 1.0);
+    }
+    if (kind != 0) s.noise = random_signal(rng, 1, 1 + static_cast<int>(u(rng) * 4), 1.0, 0.05);
+    Eigen::VectorXd x0(n);
+    for (int i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
+    const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(1, 2);
+    Options ot = opts(1.0, FlowMethod::Taylor), om = opts(1.0, FlowMethod::Modal);
+    ot.max_jumps = om.max_jumps = 60;
+    Simulator a(s, x0, xi0, ot);
+    Simulator b(s, x0, xi0, om);
+    a.advance_to(1.0);
+    b.advance_to(1.0);
+    ASSERT_TRUE(b.flow().modal());
+    const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
+    ASSERT_GE(b.spikes().size(), N) << trial;
+    for (std::size_t i = 0; i < N; ++i) {
+      ASSERT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
+      ASSERT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
+    }
+    if (a.termination() == Termination::TFinal) {
+      ASSERT_EQ(b.termination(), Termination::TFinal) << trial;
+      EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + a.state().cwiseAbs().maxCoeff())) << trial;
+    }
+    compared += static_cast<int>(N);
+  }
+  EXPECT_GT(compared, 500);
 }
 
 TEST(ModalFlow, RandomStiffPlantsSpikeAsOnTheTaylorPath) {

@@ -187,9 +187,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     s.disturbance = signal(in, m, opt.t_final, 1.0);
   }
   if (sig & 2) s.noise = signal(in, p, opt.t_final, 0.2);
-  // Half the signal-free plants that admit it take the modal path (Auto takes it only for
-  // stiff ones): its exponential terms, shortened steps at zeros and kept modes, fuzzed too.
-  if ((in.byte() & 1) && !s.has_signals()) {
+  // Half the plants that admit it take the modal path (Auto takes it only for stiff ones):
+  // its exponential terms, forced modes, shortened steps at zeros and kept modes, fuzzed too.
+  if (in.byte() & 1) {
     try {
       s.validate();
       const Flow probe(s, FlowMethod::Modal);

@@ -160,12 +160,26 @@ def test_twin_pairs_fire_together_in_pair_order():
         assert np.all(order[1:][same] > order[:-1][same]), flow
 
 
+def test_stiff_plant_with_disturbance_and_noise_matches_the_grid_oracle():
+    """The modes forced by a piecewise-linear disturbance (their series, the fast modes'
+    particular solutions) and noise in the outputs, against reference.py's augmented flows."""
+    plant = stiff(1e3)
+    v = ns.PiecewiseLinear([0.0, 0.2, 0.4], [[0.5], [-0.8], [0.3]], after="zero")
+    w = ns.PiecewiseLinear([0.0, 0.3], [[0.02], [-0.03]])
+    x0 = 2.0 * np.ones(4)
+    sim = ns.Simulator(plant, PAIR, 0.6, x0, disturbance=v, noise=w)
+    assert sim.flow == "modal"
+    res = ns.simulate(plant, PAIR, 0.6, x0, disturbance=v, noise=w, max_jumps=14)
+    ref = reference_spikes(plant.A.tolist(), plant.B.tolist(), plant.C.tolist(), as_dicts([PAIR]), list(x0), 0.6,
+                           max_spikes=14, E=plant.B.tolist(),
+                           v=([0.0, 0.2, 0.4], [[0.5], [-0.8], [0.3]], "zero"), w=([0.0, 0.3], [[0.02], [-0.03]], "hold"))
+    assert_same_spikes(res, ref, 1e-14)
+
+
 def test_flow_argument_is_checked():
     plant = stiff(1e6)
     with pytest.raises(ValueError, match="flow must be one of"):
         ns.simulate(plant, PAIR, 1.0, np.ones(4), flow="fast")
-    with pytest.raises(ValueError, match="modal"):
-        ns.simulate(plant, PAIR, 1.0, np.ones(4), flow="modal", noise=ns.PiecewiseLinear([0.0], [0.1]))
     jordan = ns.Plant([[-1.0, 1.0], [0.0, -1.0]], [[0.0], [1.0]], [[1.0, 0.0]])
     with pytest.raises(ValueError, match="diagonalisable"):
         ns.simulate(jordan, PAIR, 1.0, [1.0, 1.0], flow="modal")

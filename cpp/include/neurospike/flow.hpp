@@ -20,9 +20,9 @@ namespace neurospike {
 // coordinates (modal.hpp), every mode in closed form; the event functions are Taylor series
 // of the modes slower than 1/h plus the fast modes' decaying exponentials, so that the step
 // is set by the slow modes and the leaks alone, and a step costs O(modes) per event function
-// instead of O(n^2) per order. Auto: Modal where it is exact (a basis conditioned better than
-// kMaxModalCondition, no exogenous signals) and pays (n >= 32, or fast modes that make the steps
-// at least 4x longer).
+// instead of O(n^2) per order; a disturbance forces the modes (the fast ones through their
+// particular solution). Auto: Modal where it is exact (a basis conditioned better than
+// kMaxModalCondition) and pays (n >= 32, or fast modes that make the steps at least 4x longer).
 enum class FlowMethod : int { Auto = 0, Taylor = 1, Modal = 2 };
 
 // Layout of the augmented state z used by the engine:
@@ -247,6 +247,19 @@ class Flow {
   std::vector<double> x_cache_;
   bool cache_valid_ = false, kick_ok_ = false;
   Eigen::MatrixXcd VinvB_;  // modes x inputs: the projection of each kick direction
+  // Signals on the modal path: the disturbance's projection (modes x channels), its value and
+  // slope on the current piece per mode, and per mode at the step's start: beta = b0 + b1 c0,
+  // the exponential modes' particular solution P0 + P1 t, and the homogeneous part (phi - P0
+  // for them, phi for the others).
+  Eigen::MatrixXcd VinvE_;
+  std::vector<std::complex<double>> b0_, b1_, beta_, P0_, P1_, hom_;
+  bool forced_ = false;  // a disturbance drives the modes
+  // With a disturbance: (lambda h)^{m-2} / (m-2)! (and its magnitude) for the forced series,
+  // and each output's shares u1 = Cm beta, u2 = Cm b1 by components with their bounds.
+  Eigen::ArrayXd qr_, qi_, qa_;
+  Eigen::ArrayXXd u1r_, u1i_, u1a_, u2r_, u2i_, u2a_;
+  std::vector<double> sig1_, sig1mag_;  // per watched output: the signals' order-1 coefficient
+  void set_piece_modal(double t);
   mutable Eigen::VectorXd f_eval_;
   std::vector<char> exp_;  // per mode: an exponential term on this step (fast, |lambda| h > 1)
   std::vector<ExpTerm> out_terms_, pot_terms_;
