@@ -155,22 +155,20 @@ bool Flow::try_modal(FlowMethod method) {
   u2r_.setZero(nm_, nw_);
   u2i_.setZero(nm_, nw_);
   u2a_.setZero(nm_, nw_);
-  if (forced_) {
-    const Eigen::MatrixXd VE = mb_->Vinv * sys_->E;
-    VinvE_.resize(nm_, VE.cols());
+  // Directions in the state (kicks, disturbances) as modes: V^-1 M, a pair's rows as one
+  // complex entry.
+  auto as_modes = [&](const Eigen::MatrixXd& M) {
+    const Eigen::MatrixXd VM = mb_->Vinv * M;
+    Eigen::MatrixXcd out(nm_, VM.cols());
     for (std::size_t j = 0; j < nm; ++j) {
       const Mode& md = mb_->modes[j];
-      for (Eigen::Index c = 0; c < VE.cols(); ++c)
-        VinvE_(static_cast<Eigen::Index>(j), c) = {VE(md.col, c), md.pair ? VE(md.col + 1, c) : 0.0};
+      for (Eigen::Index c = 0; c < VM.cols(); ++c)
+        out(static_cast<Eigen::Index>(j), c) = {VM(md.col, c), md.pair ? VM(md.col + 1, c) : 0.0};
     }
-  }
-  const Eigen::MatrixXd VB = mb_->Vinv * sys_->B;
-  VinvB_.resize(nm_, VB.cols());
-  for (std::size_t j = 0; j < nm; ++j) {
-    const Mode& md = mb_->modes[j];
-    for (Eigen::Index c = 0; c < VB.cols(); ++c)
-      VinvB_(static_cast<Eigen::Index>(j), c) = {VB(md.col, c), md.pair ? VB(md.col + 1, c) : 0.0};
-  }
+    return out;
+  };
+  if (forced_) VinvE_ = as_modes(sys_->E);
+  VinvB_ = as_modes(sys_->B);
   if (signals_) set_piece_modal(piece_start_);
   return true;
 }

@@ -278,6 +278,31 @@ TEST(ModalFlow, ModalIsRefusedWhereItDoesNotApply) {
   EXPECT_TRUE(Flow(random_plant(32, 1, 5), FlowMethod::Auto).modal());
 }
 
+// Runs s from x0 on both paths to t = 1 (at most 60 spikes) and compares their first 20 spikes
+// (pair, neuron, time to 1e-11); returns how many were compared.
+std::size_t expect_same_first_spikes(const System& s, const Eigen::VectorXd& x0, int trial) {
+  const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(s.npairs(), 2);
+  Options ot = opts(1.0, FlowMethod::Taylor), om = opts(1.0, FlowMethod::Modal);
+  ot.max_jumps = om.max_jumps = 60;
+  Simulator a(s, x0, xi0, ot);
+  Simulator b(s, x0, xi0, om);
+  a.advance_to(1.0);
+  b.advance_to(1.0);
+  EXPECT_TRUE(b.flow().modal());
+  const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
+  EXPECT_GE(b.spikes().size(), N) << trial;
+  for (std::size_t i = 0; i < std::min(N, b.spikes().size()); ++i) {
+    EXPECT_EQ(a.spikes().pair[i], b.spikes().pair[i]) << trial << " " << i;
+    EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
+    EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
+  }
+  if (a.termination() == Termination::TFinal) {
+    EXPECT_EQ(b.termination(), Termination::TFinal) << trial;
+    EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + a.state().cwiseAbs().maxCoeff())) << trial;
+  }
+  return N;
+}
+
 // A piecewise-linear signal with `pieces` random pieces over [0, t_final] on `channels`.
 PiecewiseLinear random_signal(std::mt19937& rng, int channels, int pieces, double t_final, double scale) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -315,25 +340,7 @@ TEST(ModalFlow, StiffPlantsWithSignalsSpikeAsOnTheTaylorPath) {
     if (kind != 0) s.noise = random_signal(rng, 1, 1 + static_cast<int>(u(rng) * 4), 1.0, 0.05);
     Eigen::VectorXd x0(n);
     for (int i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
-    const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(1, 2);
-    Options ot = opts(1.0, FlowMethod::Taylor), om = opts(1.0, FlowMethod::Modal);
-    ot.max_jumps = om.max_jumps = 60;
-    Simulator a(s, x0, xi0, ot);
-    Simulator b(s, x0, xi0, om);
-    a.advance_to(1.0);
-    b.advance_to(1.0);
-    ASSERT_TRUE(b.flow().modal());
-    const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
-    ASSERT_GE(b.spikes().size(), N) << trial;
-    for (std::size_t i = 0; i < N; ++i) {
-      ASSERT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
-      ASSERT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
-    }
-    if (a.termination() == Termination::TFinal) {
-      ASSERT_EQ(b.termination(), Termination::TFinal) << trial;
-      EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + a.state().cwiseAbs().maxCoeff())) << trial;
-    }
-    compared += static_cast<int>(N);
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
   }
   EXPECT_GT(compared, 500);
 }
@@ -344,7 +351,7 @@ TEST(ModalFlow, RandomStiffPlantsSpikeAsOnTheTaylorPath) {
   // The same first 20 spikes, to 1e-11 of the horizon; a skipped or extra event would differ.
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  int compared = 0, modal_runs = 0;
+  int compared = 0;
   for (int trial = 0; trial < 400; ++trial) {
     const int n = 2 + static_cast<int>(u(rng) * 3);
     std::vector<double> lam;
@@ -358,24 +365,7 @@ TEST(ModalFlow, RandomStiffPlantsSpikeAsOnTheTaylorPath) {
     if (u(rng) < 0.3) s.pairs.push_back(s.pairs[0]);  // a twin pair: simultaneous spikes
     Eigen::VectorXd x0(n);
     for (int i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
-    const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(s.npairs(), 2);
-    Options ot = opts(1.0, FlowMethod::Taylor), om = opts(1.0, FlowMethod::Modal);
-    ot.max_jumps = om.max_jumps = 60;
-    Simulator a(s, x0, xi0, ot);
-    Simulator b(s, x0, xi0, om);
-    a.advance_to(1.0);
-    b.advance_to(1.0);
-    ASSERT_TRUE(b.flow().modal());
-    modal_runs += 1;
-    const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
-    ASSERT_GE(b.spikes().size(), N) << trial;
-    for (std::size_t i = 0; i < N; ++i) {
-      ASSERT_EQ(a.spikes().pair[i], b.spikes().pair[i]) << trial << " " << i;
-      ASSERT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
-      ASSERT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
-    }
-    compared += static_cast<int>(N);
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
   }
-  EXPECT_EQ(modal_runs, 400);
   EXPECT_GT(compared, 1500);
 }
