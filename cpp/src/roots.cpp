@@ -418,6 +418,25 @@ struct Search {
   int top = 0;
   double floor_width;  // below this width the search has reached rounding resolution
   explicit Search(double T) : floor_width(8.0 * kEps * T * 1e-6) { stack[top++] = {0.0, T}; }
+  // Left half on top, so that it is searched first.
+  void halve(const Interval& iv) {
+    const double mid = iv.a + 0.5 * (iv.b - iv.a);
+    stack[top++] = {mid, iv.b};
+    stack[top++] = {iv.a, mid};
+  }
+  // Rounding resolution reached on iv without a decision: a value within the enclosure at
+  // its middle or right end (f there given) counts as the zero.
+  bool resolved(const Interval& iv, double f_mid, double f_b, double noise, double& root) const {
+    if (f_mid <= noise) {
+      root = iv.a + 0.5 * (iv.b - iv.a);
+      return true;
+    }
+    if (f_b <= noise) {
+      root = iv.b;
+      return true;
+    }
+    return false;
+  }
 };
 
 // Enclosure e of the polynomial c at s: fixed + rel (q0 + sum_{m>=1} |c_m| s^m). It grows
@@ -498,22 +517,10 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, double T, d
       return true;
     }
     if (w <= std::max(8.0 * kEps * iv.b, floor_width)) {
-      // Rounding resolution reached without a decision.
-      const double mid = horner(d, deg, 0.5 * w);
-      const double pb = horner(d, deg, w);
-      if (mid <= noise) {
-        root = iv.a + 0.5 * w;
-        return true;
-      }
-      if (pb <= noise) {
-        root = iv.b;
-        return true;
-      }
+      if (sr.resolved(iv, horner(d, deg, 0.5 * w), horner(d, deg, w), noise, root)) return true;
       continue;
     }
-    const double mid = iv.a + 0.5 * w;
-    stack[top++] = {mid, iv.b};
-    stack[top++] = {iv.a, mid};
+    sr.halve(iv);
   }
   return false;
 }
@@ -581,22 +588,12 @@ bool first_nonpositive(const double* c, int deg, const Enclosure& e, const ExpTe
       return true;
     }
     if (w <= std::max(8.0 * kEps * iv.b, floor_width)) {
-      // Rounding resolution reached without a decision.
-      const double mid = horner(d, deg, 0.5 * w) + terms_value(terms, nterms, iv.a, level, iv.a + 0.5 * w, true, true);
+      const double fmid = horner(d, deg, 0.5 * w) + terms_value(terms, nterms, iv.a, level, iv.a + 0.5 * w, true, true);
       const double fb = horner(d, deg, w) + terms_value(terms, nterms, iv.a, level, iv.b, true, true);
-      if (mid <= noise) {
-        root = iv.a + 0.5 * w;
-        return true;
-      }
-      if (fb <= noise) {
-        root = iv.b;
-        return true;
-      }
+      if (sr.resolved(iv, fmid, fb, noise, root)) return true;
       continue;
     }
-    const double mid = iv.a + 0.5 * w;
-    stack[top++] = {mid, iv.b};
-    stack[top++] = {iv.a, mid};
+    sr.halve(iv);
   }
   return false;
 }
