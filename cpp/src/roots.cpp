@@ -110,6 +110,26 @@ inline PolyBounds poly_bounds(const double* d, int deg, double w) {
   return r;
 }
 
+// The polishes' shared steps. narrow: the bracket [lo, hi] around the zero of a decreasing f
+// after f(s) = v; true when v is exactly zero. halley_step: Halley's step from (v, dv, d2v),
+// Newton's where its denominator is not positive; ok is false where f is not decreasing at s.
+inline bool narrow(double v, double s, double& lo, double& hi) {
+  if (v > 0) {
+    lo = s;
+  } else if (v < 0) {
+    hi = s;
+  } else {
+    return true;
+  }
+  return false;
+}
+inline double halley_step(double v, double dv, double d2v, bool& ok) {
+  ok = dv < 0;
+  if (!ok) return 0.0;
+  const double den = 2.0 * dv * dv - v * d2v;
+  return (den > 0.0) ? -2.0 * v * dv / den : -v / dv;
+}
+
 // Zero of p on [0, w] where p(0) > 0 >= p(w) and p is strictly decreasing.
 double polish(const double* c, int deg, double w) {
   double lo = 0.0, hi = w;
@@ -136,19 +156,9 @@ double polish(const double* c, int deg, double w) {
   for (int it = 0; it < 100; ++it) {
     double v, dv, d2v;
     eval3_lanes(c, deg, s, v, dv, d2v);
-    if (v > 0) {
-      lo = s;
-    } else if (v < 0) {
-      hi = s;
-    } else {
-      return s;
-    }
-    double step = 0.0;
-    bool ok = dv < 0;
-    if (ok) {
-      const double den = 2.0 * dv * dv - v * d2v;
-      step = (den > 0.0) ? -2.0 * v * dv / den : -v / dv;
-    }
+    if (narrow(v, s, lo, hi)) return s;
+    bool ok;
+    const double step = halley_step(v, dv, d2v, ok);
     double next = s + step;
     if (!ok || !(next > lo && next < hi)) {
       next = 0.5 * (lo + hi);
@@ -370,19 +380,9 @@ double polish_terms(const double* d, int deg, double x0, double w, const ExpTerm
     v += tv;
     dv += tdv;
     d2v += td2v;
-    if (v > 0) {
-      lo = s;
-    } else if (v < 0) {
-      hi = s;
-    } else {
-      return s;
-    }
-    double step = 0.0;
-    bool ok = dv < 0;
-    if (ok) {
-      const double den = 2.0 * dv * dv - v * d2v;
-      step = (den > 0.0) ? -2.0 * v * dv / den : -v / dv;
-    }
+    if (narrow(v, s, lo, hi)) return s;
+    bool ok;
+    const double step = halley_step(v, dv, d2v, ok);
     const double x = x0 + s;
     double next = s + step;
     if (std::abs(step) > 0.5 * last) {
