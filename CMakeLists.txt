@@ -23,6 +23,7 @@ add_library(neurospike_core STATIC
   cpp/src/balance.cpp
   cpp/src/roots.cpp
   cpp/src/flow.cpp
+  cpp/src/flow_taylor.cpp
   cpp/src/flow_modal.cpp
   cpp/src/modal.cpp
   cpp/src/simulator.cpp

@@ -3,6 +3,7 @@
 #include "bindings.hpp"
 
 #include "neurospike/batch.hpp"
+#include "neurospike/flow.hpp"
 
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
@@ -43,7 +44,7 @@ std::vector<BatchRun> make_runs(const std::vector<const System*>& systems,
                                 const Eigen::Ref<const Eigen::MatrixXd>& initial_states,
                                 const py::object& initial_potentials, const Eigen::Ref<const Eigen::VectorXd>& t_final,
                                 std::int64_t max_jumps, double state_bound,
-                                const Eigen::Ref<const Eigen::VectorXd>& window_start) {
+                                const Eigen::Ref<const Eigen::VectorXd>& window_start, FlowMethod flow) {
   const std::size_t R = systems.size();
   if (static_cast<std::size_t>(initial_states.rows()) != R || static_cast<std::size_t>(t_final.size()) != R ||
       static_cast<std::size_t>(window_start.size()) != R)
@@ -81,6 +82,7 @@ std::vector<BatchRun> make_runs(const std::vector<const System*>& systems,
     r.options.t_final = t_final[row];
     r.options.max_jumps = max_jumps;
     r.options.state_bound = state_bound;
+    r.options.flow = flow;
     r.window_start = window_start[row];
   }
   return runs;
@@ -181,9 +183,9 @@ BatchResult run_batch_binding(const std::vector<const System*>& systems,
                               const py::object& initial_potentials, const Eigen::Ref<const Eigen::VectorXd>& t_final,
                               std::int64_t max_jumps, double state_bound,
                               const Eigen::Ref<const Eigen::VectorXd>& window_start, int workers,
-                              std::vector<std::int64_t> keep_events, py::object progress) {
+                              std::vector<std::int64_t> keep_events, py::object progress, FlowMethod flow) {
   std::vector<BatchRun> runs =
-      make_runs(systems, initial_states, initial_potentials, t_final, max_jumps, state_bound, window_start);
+      make_runs(systems, initial_states, initial_potentials, t_final, max_jumps, state_bound, window_start, flow);
   BatchResult res;
   res.kept = mark_kept(runs, std::move(keep_events));
   ProgressReporter reporter(std::move(progress));
@@ -215,7 +217,7 @@ BatchResult run_sweep_binding(const System& base, const py::object& initial_stat
                               const std::vector<std::tuple<std::string, std::int64_t, std::int64_t>>& matrix_entries,
                               const py::object& matrix_values, std::optional<RandomSignal> noise,
                               std::optional<RandomSignal> disturbance, int workers,
-                              std::vector<std::int64_t> keep_events, py::object progress) {
+                              std::vector<std::int64_t> keep_events, py::object progress, FlowMethod flow) {
   DoubleArray x0 = DoubleArray::ensure(initial_states);
   if (!x0 || x0.ndim() != 2 || x0.shape(1) != base.nstates())
     throw std::invalid_argument("initial_states must have shape (rows, " + std::to_string(base.nstates()) + ")");
@@ -241,6 +243,7 @@ BatchResult run_sweep_binding(const System& base, const py::object& initial_stat
   rows.disturbance = disturbance ? &*disturbance : nullptr;
   rows.max_jumps = max_jumps;
   rows.state_bound = state_bound;
+  rows.flow = flow;
   check_rows(base, rows);
   BatchResult res;
   std::sort(keep_events.begin(), keep_events.end());
@@ -335,6 +338,8 @@ void bind_outcome(py::module_& m) {
       .def_readonly("t_end", &BatchOutcome::t_end, "Time reached.")
       .def_property_readonly(
           "steps", [](const BatchOutcome& o) { return static_cast<std::int64_t>(o.steps); }, "Flow steps taken.")
+      .def_readonly("flow", &BatchOutcome::flow,
+                    "The flow method the run took (TAYLOR or MODAL; AUTO for a run that could not be made).")
       .def_readonly("final_state", &BatchOutcome::final_state, "State x at t_end (n,).")
       .def_property_readonly("error", &error_or_none, "None, or why the run could not be made.")
       .def_property_readonly(
@@ -376,6 +381,12 @@ kept) and `interrupted` (Ctrl-C stopped the batch; unfinished runs report INTERR
       .def_property_readonly(
           "steps", [](const BatchResult& r) { return column<std::int64_t>(r, [](const BatchOutcome& o) { return o.steps; }); },
           "Flow steps of every run (int64).")
+      .def_property_readonly(
+          "flow",
+          [](const BatchResult& r) {
+            return column<std::int64_t>(r, [](const BatchOutcome& o) { return static_cast<int>(o.flow); });
+          },
+          "Int codes of the FlowMethod every run took (int64; AUTO for a run that could not be made).")
       .def_property_readonly(
           "t_end", [](const BatchResult& r) { return column<double>(r, [](const BatchOutcome& o) { return o.t_end; }); },
           "Time reached by every run.")
@@ -450,7 +461,7 @@ void bind_batch(py::module_& m) {
         py::arg("matrix_entries") = std::vector<std::tuple<std::string, std::int64_t, std::int64_t>>{},
         py::arg("matrix_values") = py::none(), py::arg("noise") = py::none(), py::arg("disturbance") = py::none(),
         py::arg("workers") = 0, py::arg("keep_events") = std::vector<std::int64_t>{},
-        py::arg("progress") = py::none(),
+        py::arg("progress") = py::none(), py::arg("flow") = FlowMethod::Auto,
         R"doc(
 Run the rows of a sweep given as columns on `workers` C++ threads (0: all cores) with the GIL
 released: each row's System is `base` with its own values, made on the worker thread.
@@ -459,7 +470,7 @@ initial_states: (rows, n); t_final, window_start: (rows,); alpha, mu, delta,
 initial_potentials: (rows, K, 2) or None (the base's values; zero potentials);
 matrix_entries: [("A"|"B"|"C", i, j)] with matrix_values (rows, len(matrix_entries));
 noise, disturbance: RandomSignal drawn per row (replacing the base's), or None; max_jumps,
-state_bound: for every row; keep_events, progress: as in run_batch.
+state_bound: for every row; keep_events, progress, flow: as in run_batch.
 
 Returns a BatchResult. A row whose values are invalid (delta <= 0, say) has its message in
 `error` and never stops the others; a columns' shape that does not fit the base raises
@@ -468,7 +479,7 @@ ValueError before any row runs.
   m.def("run_batch", &run_batch_binding, py::arg("systems"), py::arg("initial_states"), py::kw_only(),
         py::arg("initial_potentials") = py::none(), py::arg("t_final"), py::arg("max_jumps"), py::arg("state_bound"),
         py::arg("window_start"), py::arg("workers") = 0, py::arg("keep_events") = std::vector<std::int64_t>{},
-        py::arg("progress") = py::none(),
+        py::arg("progress") = py::none(), py::arg("flow") = FlowMethod::Auto,
         R"doc(
 Run many independent simulations on `workers` C++ threads (0: all cores) with the GIL
 released, keeping only per-run metrics.
@@ -478,7 +489,9 @@ run taking its first n entries; initial_potentials: (runs, K_max, 2) or None (ze
 t_final, window_start: (runs,); max_jumps, state_bound: for every run; keep_events: indices
 of runs whose spikes are kept; progress: callable(done, total) called about every 0.05 s and
 at the end (if it raises, a RuntimeWarning says so and it is not called again; the runs are
-kept).
+kept); flow: the FlowMethod of every run (AUTO: each run's own choice, reported in
+`BatchResult.flow`; a forced method that refuses a run's plant fails that run with the reason
+in `error`).
 
 Returns a BatchResult. A run that could not be made (bad input) has its message in `error`
 and never stops the others.

@@ -13,6 +13,7 @@
 #include <pybind11/stl.h>
 
 #include <array>
+#include <cctype>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -62,12 +63,13 @@ py::tuple take_spikes(Simulator& sim) {
   return t;
 }
 
-// The segment log as a tuple (time, z, sign) of read-only arrays, cleared from the simulator.
+// The segment log as a tuple (time, z, sign, flow) of read-only arrays and the run's
+// FlowMethod, cleared from the simulator.
 py::tuple take_segments(Simulator& sim) {
   SegmentLog& log = sim.segments();
   py::tuple t = py::make_tuple(
       read_only(to_array(log.time)), read_only(to_matrix(log.z, static_cast<py::ssize_t>(sim.flow().dim()))),
-      read_only(to_matrix(log.sign, static_cast<py::ssize_t>(sim.flow().watched().size()))));
+      read_only(to_matrix(log.sign, static_cast<py::ssize_t>(sim.flow().watched().size()))), log.method);
   log.clear();
   return t;
 }
@@ -113,6 +115,13 @@ py::object metric(const Metrics& mt, const std::string& name) {
   throw py::key_error(name);
 }
 
+std::string refusal_text(const Refusal& r) {
+  if (!r) return "";
+  std::string s = to_string(r.reason);
+  if (!r.detail.empty()) s += ": " + r.detail;
+  return s;
+}
+
 py::tuple metric_names() {
   py::tuple t(kMetricNames.size());
   for (std::size_t i = 0; i < kMetricNames.size(); ++i) t[i] = py::str(kMetricNames[i]);
@@ -143,22 +152,22 @@ py::tuple run_whole(const System& system, const DoubleArray& initial_state, cons
   // z holds the potentials pair-major, neuron 1 then 2: the (K, 2) C-order layout.
   std::memcpy(potentials.mutable_data(), z.data() + n, static_cast<std::size_t>(2 * K) * sizeof(double));
   return py::make_tuple(static_cast<int>(term), sim.time(), state, potentials, sim.metrics(), take_spikes(sim),
-                        record ? py::object(take_segments(sim)) : py::object(py::none()));
+                        record ? py::object(take_segments(sim)) : py::object(py::none()), sim.flow().method());
 }
 
 py::dict sample_segments(const System& system, const DoubleArray& segment_time, const DoubleArray& segment_z,
                          const SignArray& segment_sign, double t_end,
-                         const Eigen::Ref<const Eigen::VectorXd>& times) {
-  // The segment arrays are borrowed, not copied: a long run has millions of them.
-  const Flow flow(system);
+                         const Eigen::Ref<const Eigen::VectorXd>& times, FlowMethod flow) {
+  // The segment arrays are borrowed, not copied: a long run has millions of them. Their shape
+  // is checked from the layout alone: the one flow is built by sample_arc.
+  const auto dim = static_cast<py::ssize_t>(augmented_dim(system));
+  const auto nw = static_cast<py::ssize_t>(watched_outputs(system).size());
   const py::ssize_t S = segment_time.ndim() == 1 ? segment_time.shape(0) : -1;
-  if (S < 0 || segment_z.ndim() != 2 || segment_z.shape(0) != S ||
-      segment_z.shape(1) != static_cast<py::ssize_t>(flow.dim()) || segment_sign.ndim() != 2 ||
-      segment_sign.shape(0) != S || segment_sign.shape(1) != static_cast<py::ssize_t>(flow.watched().size()))
-    throw std::invalid_argument("segment_time (S,), segment_z (S, " + std::to_string(flow.dim()) +
-                                ") and segment_sign (S, " + std::to_string(flow.watched().size()) +
-                                ") do not match");
-  SegmentView v{segment_time.data(), segment_z.data(), segment_sign.data(), static_cast<std::size_t>(S)};
+  if (S < 0 || segment_z.ndim() != 2 || segment_z.shape(0) != S || segment_z.shape(1) != dim ||
+      segment_sign.ndim() != 2 || segment_sign.shape(0) != S || segment_sign.shape(1) != nw)
+    throw std::invalid_argument("segment_time (S,), segment_z (S, " + std::to_string(dim) + ") and segment_sign (S, " +
+                                std::to_string(nw) + ") do not match");
+  SegmentView v{flow, segment_time.data(), segment_z.data(), segment_sign.data(), static_cast<std::size_t>(S)};
   Samples s;
   {
     py::gil_scoped_release release;
@@ -268,14 +277,17 @@ void bind_simulator(py::module_& m) {
       .value("INTERRUPTED", Termination::Interrupted, "interrupted (Ctrl-C); events so far kept")
       .finalize();
 
-  py::native_enum<FlowMethod>(m, "FlowMethod", "enum.Enum", "How the flow between events is computed.")
-      .value("AUTO", FlowMethod::Auto, "MODAL where it is exact and pays, else TAYLOR")
-      .value("TAYLOR", FlowMethod::Taylor,
-             "Taylor model of the augmented system, steps with h ||M||_inf <= 1")
-      .value("MODAL", FlowMethod::Modal,
-             "modal coordinates, every mode in closed form; steps set by the slow modes and the "
-             "leaks (needs a well-conditioned eigenvector basis)")
-      .finalize();
+  {
+    // The methods from the engine's METHODS table, so that a new method needs no binding.
+    py::native_enum<FlowMethod> e(m, "FlowMethod", "enum.Enum", "How the flow between events is computed.");
+    e.value("AUTO", FlowMethod::Auto, "MODAL where it is exact and pays, else TAYLOR");
+    for (const FlowMethodInfo& info : flow_methods()) {
+      std::string name = info.name;
+      for (char& c : name) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      e.value(name.c_str(), info.method, info.summary);
+    }
+    e.finalize();
+  }
 
   bind_metrics(m);
 
@@ -307,12 +319,17 @@ with signals) is the time since the current signal piece began.
            "Spikes recorded since the last call, as a tuple of read-only arrays (time, pair, neuron, "
            "jump, z_before (N, dim)); clears them from the simulator.")
       .def("take_segments", &take_segments,
-           "Flow segment starts recorded since the last call, as a tuple of read-only arrays (time, "
-           "z (S, dim), sign (S, watched)); clears them from the simulator.")
+           "Flow segment starts recorded since the last call, as a tuple (time, z (S, dim), sign (S, "
+           "watched), flow) of read-only arrays and the FlowMethod the run takes (what sample_arc "
+           "needs); clears them from the simulator.")
       .def_property_readonly("time", &Simulator::time, "Time reached.")
       .def_property_readonly(
-          "flow", [](const Simulator& s) { return s.flow().modal() ? FlowMethod::Modal : FlowMethod::Taylor; },
+          "flow", [](const Simulator& s) { return s.flow().method(); },
           "The flow method this run takes (MODAL or TAYLOR; AUTO resolved).")
+      .def_property_readonly(
+          "flow_declined", [](const Simulator& s) { return refusal_text(s.flow_declined()); },
+          "With flow=AUTO, why the other method was not taken (e.g. 'defective: ...'); '' when "
+          "forced or when MODAL was taken.")
       .def_property_readonly(
           "jumps", [](const Simulator& s) { return static_cast<std::int64_t>(s.jumps()); }, "Jumps so far.")
       .def_property_readonly(
@@ -340,13 +357,27 @@ with signals) is the time since the current signal piece began.
         "A whole run in one call, for short runs where crossing into Python costs as much as the "
         "run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination "
         "as an int code of Termination, time, state, potentials, Metrics, spikes as in "
-        "Simulator.take_spikes, segments as in Simulator.take_segments or None without record). "
+        "Simulator.take_spikes, segments as in Simulator.take_segments or None without record, the "
+        "FlowMethod the run took). "
         "Positional arguments are accepted (keyword matching costs a microsecond here). Releases "
         "the GIL; Ctrl-C stops with INTERRUPTED.");
 
   m.def("sample_arc", &sample_segments, py::arg("system"), py::arg("segment_time"), py::arg("segment_z"),
-        py::arg("segment_sign"), py::arg("t_end"), py::arg("times"),
+        py::arg("segment_sign"), py::arg("t_end"), py::arg("times"), py::kw_only(), py::arg("flow"),
         "Exact values at `times` of an arc recorded by Simulator (its segments: time (S,), z (S, "
-        "dim), sign (S, watched)) up to t_end: a dict of (T, n) states, (T, 2K) potentials, (T, p) "
-        "measured and true outputs. Post-jump values at jump instants.");
+        "dim), sign (S, watched)) up to t_end, by `flow`, the FlowMethod the run took (as "
+        "take_segments gives it; AUTO raises ValueError): a dict of (T, n) states, (T, 2K) "
+        "potentials, (T, p) measured and true outputs. Post-jump values at jump instants.");
+
+  m.def(
+      "auto_flow",
+      [](const System& system) {
+        system.validate();
+        Refusal declined;
+        const FlowMethod method = make_flow(system, FlowMethod::Auto, &declined)->method();
+        return py::make_tuple(method, refusal_text(declined));
+      },
+      py::arg("system"),
+      "The FlowMethod flow=AUTO takes for `system`, and why it declined the other one ('' if "
+      "none), as a tuple (method, reason). Builds the flow (the modal basis for a large plant).");
 }

@@ -66,6 +66,7 @@ void simulate_into(const System& system, const Eigen::VectorXd& x0, const Eigen:
   o.metrics = sim.metrics();
   o.t_end = sim.time();
   o.steps = sim.steps();
+  o.flow = sim.flow().method();
   o.final_state = sim.state();
   if (keep_events) o.spikes = std::move(sim.spikes());
 }
@@ -196,6 +197,7 @@ std::vector<BatchOutcome> run_sweep(const System& base, const SweepRows& rows, i
                     opt.t_final = rows.t_final[i];
                     opt.max_jumps = rows.max_jumps;
                     opt.state_bound = rows.state_bound;
+                    opt.flow = rows.flow;
                     simulate_into(s, x0, xi0, opt, rows.window_start[i], keep[i] != 0, stop, should_stop, o);
                   });
 }

@@ -1,7 +1,7 @@
 // The fused kernels of the flow for small signal-free plants, and the choice between them and
-// the general path (Flow::select_kernels): one place that says which plant takes which code.
+// the general path (TaylorFlow::select_kernels): one place that says which plant takes which code.
 //
-// Private to flow.cpp, which includes it once: the kernels are members of Flow that use its
+// Private to flow_taylor.cpp, which includes it once: the kernels are members of TaylorFlow that use its
 // workspace. Each computes exactly the operations of the general path (extend_x_n and
 // expand_potentials_n) in the same order, with the state in registers, so their coefficients
 // are the same bits (tests/cpp/test_flow.cpp checks it; the NEUROSPIKE_GENERAL_PATH build runs
@@ -28,55 +28,55 @@ inline simd::V2 dot2(const double* c, int stride, const simd::V2* xs) {
 
 }  // namespace
 
-void Flow::select_kernels() {
+void TaylorFlow::select_kernels() {
   switch (n_) {
-    case 1: extend_ = &Flow::extend_x_n<1>; expand_xi_ = &Flow::expand_potentials_n<1>; break;
-    case 2: extend_ = &Flow::extend_x_n<2>; expand_xi_ = &Flow::expand_potentials_n<2>; break;
-    case 3: extend_ = &Flow::extend_x_n<3>; expand_xi_ = &Flow::expand_potentials_n<3>; break;
-    case 4: extend_ = &Flow::extend_x_n<4>; expand_xi_ = &Flow::expand_potentials_n<4>; break;
-    default: extend_ = &Flow::extend_x_gemv; expand_xi_ = &Flow::expand_potentials_n<0>; break;
+    case 1: extend_ = &TaylorFlow::extend_x_n<1>; expand_xi_ = &TaylorFlow::expand_potentials_n<1>; break;
+    case 2: extend_ = &TaylorFlow::extend_x_n<2>; expand_xi_ = &TaylorFlow::expand_potentials_n<2>; break;
+    case 3: extend_ = &TaylorFlow::extend_x_n<3>; expand_xi_ = &TaylorFlow::expand_potentials_n<3>; break;
+    case 4: extend_ = &TaylorFlow::extend_x_n<4>; expand_xi_ = &TaylorFlow::expand_potentials_n<4>; break;
+    default: extend_ = &TaylorFlow::extend_x_gemv; expand_xi_ = &TaylorFlow::expand_potentials_n<0>; break;
   }
   if (!signals_) {
     const Eigen::Index P = 2 * K_pairs_;
     if (P == 2) {
       switch (n_) {
-        case 1: expand_fast_ = &Flow::expand_fast_n<1, 2>; break;
-        case 2: expand_fast_ = &Flow::expand_pairs_n<2, 2>; break;
-        case 3: expand_fast_ = &Flow::expand_fast_n<3, 2>; break;
-        case 4: expand_fast_ = &Flow::expand_pairs_n<4, 2>; break;
+        case 1: expand_fast_ = &TaylorFlow::expand_fast_n<1, 2>; break;
+        case 2: expand_fast_ = &TaylorFlow::expand_pairs_n<2, 2>; break;
+        case 3: expand_fast_ = &TaylorFlow::expand_fast_n<3, 2>; break;
+        case 4: expand_fast_ = &TaylorFlow::expand_pairs_n<4, 2>; break;
         default: break;
       }
     } else if (P == 4) {
       switch (n_) {
-        case 1: expand_fast_ = &Flow::expand_fast_n<1, 4>; break;
-        case 2: expand_fast_ = &Flow::expand_pairs_n<2, 4>; break;
-        case 3: expand_fast_ = &Flow::expand_fast_n<3, 4>; break;
-        case 4: expand_fast_ = &Flow::expand_pairs_n<4, 4>; break;
+        case 1: expand_fast_ = &TaylorFlow::expand_fast_n<1, 4>; break;
+        case 2: expand_fast_ = &TaylorFlow::expand_pairs_n<2, 4>; break;
+        case 3: expand_fast_ = &TaylorFlow::expand_fast_n<3, 4>; break;
+        case 4: expand_fast_ = &TaylorFlow::expand_pairs_n<4, 4>; break;
         default: break;
       }
     }
   }
   switch (dim_) {
-    case 3: evaluate_ = &Flow::evaluate_n<3>; break;
-    case 4: evaluate_ = &Flow::evaluate_n<4>; break;
-    case 5: evaluate_ = &Flow::evaluate_n<5>; break;
-    case 6: evaluate_ = &Flow::evaluate_n<6>; break;
-    case 7: evaluate_ = &Flow::evaluate_n<7>; break;
-    case 8: evaluate_ = &Flow::evaluate_n<8>; break;
+    case 3: evaluate_ = &TaylorFlow::evaluate_n<3>; break;
+    case 4: evaluate_ = &TaylorFlow::evaluate_n<4>; break;
+    case 5: evaluate_ = &TaylorFlow::evaluate_n<5>; break;
+    case 6: evaluate_ = &TaylorFlow::evaluate_n<6>; break;
+    case 7: evaluate_ = &TaylorFlow::evaluate_n<7>; break;
+    case 8: evaluate_ = &TaylorFlow::evaluate_n<8>; break;
     default: break;
   }
 #ifdef NEUROSPIKE_GENERAL_PATH
   // The build switch of CMake's NEUROSPIKE_GENERAL_PATH: every plant takes the general
   // kernels, so that the whole test suite can check them as it checks the fast ones.
-  extend_ = &Flow::extend_x_gemv;
-  expand_xi_ = &Flow::expand_potentials_n<0>;
+  extend_ = &TaylorFlow::extend_x_gemv;
+  expand_xi_ = &TaylorFlow::expand_potentials_n<0>;
   expand_fast_ = nullptr;
   evaluate_ = nullptr;
 #endif
 }
 
 template <int N, int P>
-void Flow::expand_fast_n(const std::int8_t* sign) {
+void TaylorFlow::expand_fast_n(const std::int8_t* sign) {
   // The same recurrences and operations as extend_x_n and expand_potentials_n (so the same
   // coefficients, bit for bit) for signal-free systems of N states and P = 2K potentials, with
   // the state carried in registers from order to order: the loop is bound by the latency of
@@ -141,7 +141,7 @@ void Flow::expand_fast_n(const std::int8_t* sign) {
 }
 
 template <int N, int P>
-void Flow::expand_pairs_n(const std::int8_t* sign) {
+void TaylorFlow::expand_pairs_n(const std::int8_t* sign) {
   // expand_fast_n for an even number of states, with two states, two potentials and the two
   // watched outputs per SSE2/NEON instruction (see simd.hpp). Each lane computes the same
   // sums in the same order as the scalar kernel, so the coefficients are the same bits.
@@ -214,7 +214,7 @@ void Flow::expand_pairs_n(const std::int8_t* sign) {
 }
 
 template <int D>
-void Flow::evaluate_n(double tau, double* z) const {
+void TaylorFlow::evaluate_n(double tau, double* z) const {
   // Horner as in evaluate, with z in registers (two components per SSE2/NEON instruction):
   // through memory, each order would wait on a store and a reload of z.
   using simd::V2;

@@ -1,6 +1,6 @@
-// The modal path of the flow (see FlowMethod): modes in closed form, event functions as Taylor
-// series of the slow modes plus exponentials of the fast ones.
-#include "neurospike/flow.hpp"
+// The modal flow (see flow_modal.hpp): modes in closed form, event functions as Taylor series
+// of the slow modes plus exponentials of the fast ones.
+#include "flow_modal.hpp"
 
 #include "flow_rules.hpp"
 
@@ -17,10 +17,6 @@ using namespace flow_rules;
 // formed from is not searched but added to the function's enclosure: it is far below the
 // function's own rounding (kSignificance), and it spares the search an exponential per test.
 constexpr double kFold = 0x1p-60;
-// From this dimension the Taylor path's O(n^2) per order costs more than twice the modal
-// path's O(n) per mode and O(n^2) per step (random stable plants: 1.9x at n = 32, 4.5x at 64).
-constexpr Eigen::Index kModalDimension = 32;
-
 // |Re| + |Im|: an upper bound of |u| without a square root.
 inline double mag(std::complex<double> u) { return std::abs(u.real()) + std::abs(u.imag()); }
 
@@ -37,43 +33,28 @@ inline ExpTerm term(std::complex<double> K, std::complex<double> lambda, double 
 
 }  // namespace
 
-bool Flow::try_modal(FlowMethod method) {
+std::unique_ptr<Flow> ModalFlow::make(const System& system, Refusal& why) {
+  std::shared_ptr<const ModalBasis> basis = system.modal_cache->get(system.A, &why);
+  if (!basis) return nullptr;
+  return std::make_unique<ModalFlow>(system, std::move(basis));
+}
+
+bool ModalFlow::has_fast_modes() const {
+  return std::any_of(fast_.begin(), fast_.end(), [](char f) { return f != 0; });
+}
+
+ModalFlow::ModalFlow(const System& system, std::shared_ptr<const ModalBasis> basis)
+    : Flow(system, FlowMethod::Modal), mb_(std::move(basis)) {
   double mu_max = 0.0;
   for (double m : mu_) mu_max = std::max(mu_max, m);
-  // Small plants gain only from fast modes that lengthen the step 4x: that needs the leaks
-  // below a quarter of the Taylor rate and |lambda| >= kFastGap mu_max somewhere (|lambda| <= ||A||).
-  // Cheap necessary conditions, so that the small plants of a sweep skip the decomposition.
-  if (method == FlowMethod::Auto && n_ < kModalDimension &&
-      !(mu_max <= 0.25 / max_step_ && sys_->A.cwiseAbs().rowwise().sum().maxCoeff() >= kFastGap * mu_max))
-    return false;
-  std::shared_ptr<const ModalBasis> basis = sys_->modal_cache->get(sys_->A);
-  if (!basis) return false;
-  const ModalBasis& mb = *basis;
-  std::vector<char> fast_flags;
-  const double slow_rate = fast_modes(mb.modes, mu_max, fast_flags);
-  const double step = slow_rate > 0.0 ? 1.0 / slow_rate : std::numeric_limits<double>::infinity();
-  // The modal model of the flow is exact to about cond(V) ulps, the Taylor model to a few: below
-  // kModalDimension states and without fast modes that lengthen the step 4x, the modal path
-  // gains 2x at most, and the Taylor path is kept (bit for bit what it always gave).
-  const bool fast = std::any_of(fast_flags.begin(), fast_flags.end(), [](char f) { return f != 0; });
-  if (method == FlowMethod::Auto && !(n_ >= kModalDimension || (fast && step >= 4.0 * max_step_))) return false;
-  modal_ = true;
-  mb_ = std::move(basis);
-  fast_ = std::move(fast_flags);
+  const double slow_rate = fast_modes(mb_->modes, mu_max, fast_);
+  max_step_ = slow_rate > 0.0 ? 1.0 / slow_rate : std::numeric_limits<double>::infinity();
   nm_ = static_cast<Eigen::Index>(mb_->modes.size());
-  max_step_ = step;
-  // The modal path runs in the caller's coordinates (the balancing is inside the basis), so
-  // the potentials are not scaled either.
-  scaled_ = false;
-  std::fill(sc_.begin(), sc_.end(), 1.0);
-  std::fill(isc_.begin(), isc_.end(), 1.0);
-  std::fill(xinv_.begin(), xinv_.end(), 1.0);
-  min_delta_ = std::numeric_limits<double>::infinity();
   for (Eigen::Index k = 0; k < K_pairs_; ++k)
-    for (int l = 0; l < 2; ++l) {
-      delta_[static_cast<std::size_t>(2 * k + l)] = sys_->pairs[static_cast<std::size_t>(k)].delta[l];
-      min_delta_ = std::min(min_delta_, sys_->pairs[static_cast<std::size_t>(k)].delta[l]);
-    }
+    for (int l = 0; l < 2; ++l) delta_.push_back(sys_->pairs[static_cast<std::size_t>(k)].delta[l]);
+  drive_.assign(static_cast<std::size_t>(2 * K_pairs_), 0.0);
+  v0_ = Eigen::VectorXd::Zero(system.disturbance.channels());
+  v1_ = Eigen::VectorXd::Zero(system.disturbance.channels());
   const std::size_t nm = static_cast<std::size_t>(nm_);
   lam_.resize(nm);
   rho1_.resize(nm);
@@ -120,21 +101,15 @@ bool Flow::try_modal(FlowMethod method) {
   pa_.setZero(nm_);
   tmp_.setZero(nm_);
   phi_eval_.assign(nm, 0.0);
-  phi_cache_.assign(nm, 0.0);
+  phi_end_.assign(nm, 0.0);
   ur_.setZero(nm_, nw_);
   ui_.setZero(nm_, nw_);
   ua_.setZero(nm_, nw_);
-  x_cache_.assign(static_cast<std::size_t>(n_), 0.0);
   f_eval_.setZero(n_);
   exp_.assign(nm, 0);
-  out_terms_.assign(static_cast<std::size_t>(nw_) * nm, ExpTerm{});
-  pot_terms_.assign(static_cast<std::size_t>(P) * nm, ExpTerm{});
-  out_count_.assign(static_cast<std::size_t>(nw_), 0);
-  pot_count_.assign(static_cast<std::size_t>(P), 0);
-  out_bound_.assign(static_cast<std::size_t>(nw_), 0.0);
+  reserve_terms(nm);
   out_fold_.assign(static_cast<std::size_t>(nw_), 0.0);
   ytail_.assign(static_cast<std::size_t>(nw_), 0.0);
-  pot_bound_.assign(static_cast<std::size_t>(P), 0.0);
   pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
   Ymag_.setZero(kMaxOrder + 1, nw_);
   forced_ = signals_ && !sys_->disturbance.empty();
@@ -169,11 +144,11 @@ bool Flow::try_modal(FlowMethod method) {
   };
   if (forced_) VinvE_ = as_modes(sys_->E);
   VinvB_ = as_modes(sys_->B);
-  if (signals_) set_piece_modal(piece_start_);
-  return true;
+  set_piece(0.0);
 }
 
-void Flow::set_piece_modal(double t) {
+void ModalFlow::set_piece_impl(double t) {
+  // The step is fixed by the modes; the signals only force them (the noise is the base's).
   if (forced_) {
     sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v0_, v1_);
     const Eigen::VectorXcd b0 = VinvE_ * v0_.cast<std::complex<double>>();
@@ -183,16 +158,15 @@ void Flow::set_piece_modal(double t) {
       b1_[static_cast<std::size_t>(j)] = b1[j];
     }
   }
-  if (!sys_->noise.empty()) sys_->noise.value_and_slope(sys_->noise.piece(t), t, w0_, w1_);
 }
 
-void Flow::expand_outputs_modal(const double* z, double h) {
+void ModalFlow::expand_outputs(const double* z, double h, bool continued) {
   h_ = h;
   shorter_ = std::numeric_limits<double>::infinity();
   const std::size_t nm = static_cast<std::size_t>(nm_);
-  // The modes at the start: those the last committed step ended with, if this is its state.
-  if (cache_valid_ && std::equal(z, z + n_, x_cache_.begin())) {
-    phi_ = phi_cache_;
+  // The modes at the start: those the last step ended with, if this is its state.
+  if (continued) {
+    phi_ = phi_end_;
   } else {
     f_eval_.noalias() = mb_->Vinv * Eigen::Map<const Eigen::VectorXd>(z, n_);
     for (std::size_t j = 0; j < nm; ++j) {
@@ -338,7 +312,7 @@ void Flow::expand_outputs_modal(const double* z, double h) {
   }
 }
 
-void Flow::modal_order(int m) {
+void ModalFlow::modal_order(int m) {
   // (lambda h)^m / m! from order m - 1, all modes at once (the exponential modes' zeros stay
   // zero); then each output's coefficient and the magnitudes summed into it.
   const double hm = h_ * (1.0 / m);
@@ -385,7 +359,7 @@ void Flow::modal_order(int m) {
   qa_ = p1a;
 }
 
-void Flow::expand_potentials_modal(const std::int8_t* sign) {
+void ModalFlow::expand_potentials_impl(const std::int8_t* sign) {
   const std::size_t nm = static_cast<std::size_t>(nm_);
   const Eigen::Index P = 2 * K_pairs_;
   double* k0 = K_.data() + n_;
@@ -436,7 +410,7 @@ void Flow::expand_potentials_modal(const std::int8_t* sign) {
   finish_modal(std::min(m, kMaxOrder));
 }
 
-void Flow::potentials_order(int m) {
+void ModalFlow::potentials_order(int m) {
   const double hm = h_ * (1.0 / m);
   const double* prev = coeff(m - 1) + n_;
   double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_ + n_;
@@ -448,7 +422,7 @@ void Flow::potentials_order(int m) {
   }
 }
 
-void Flow::finish_modal(int p) {
+void ModalFlow::finish_modal(int p) {
   order_ = p;
   adequate_ = true;
   const std::size_t nm = static_cast<std::size_t>(nm_);
@@ -493,7 +467,8 @@ void Flow::finish_modal(int p) {
   if (adequate_) adequate_ = outputs_adequate();
 }
 
-bool Flow::refine_modal() {
+bool ModalFlow::refine_further() {
+  if (!finite()) return true;  // the caller stops on the overflow
   while (!adequate_) {
     if (order_ >= kMaxOrder) return false;
     const int m = order_ + 1;
@@ -529,7 +504,7 @@ void phi12(std::complex<double> z, std::complex<double>& p1, std::complex<double
 
 }  // namespace
 
-void Flow::evaluate_modal(double tau, double* z) const {
+void ModalFlow::evaluate(double tau, double* z) const {
   const std::size_t nm = static_cast<std::size_t>(nm_);
   const double t = h_ * tau;
   for (std::size_t j = 0; j < nm; ++j) {
@@ -573,19 +548,16 @@ void Flow::evaluate_modal(double tau, double* z) const {
   if (signals_) z[dim_ - 1] = K_.data()[dim_ - 1] + t;
 }
 
-void Flow::after_kick_modal(const double* z, int input, double kick) {
-  if (!kick_ok_) {
-    cache_valid_ = false;
-    return;
-  }
-  for (Eigen::Index j = 0; j < nm_; ++j) phi_cache_[static_cast<std::size_t>(j)] += kick * VinvB_(j, input);
-  std::copy(z, z + n_, x_cache_.begin());
+void ModalFlow::advance(double tau, double* z) {
+  evaluate(tau, z);
+  phi_end_ = phi_eval_;
 }
 
-void Flow::remember_modal(const double* z) {
-  std::copy(z, z + n_, x_cache_.begin());
-  phi_cache_ = phi_eval_;
-  cache_valid_ = true;
+void ModalFlow::jump(double* z, int input, double kick) {
+  Flow::jump(z, input, kick);
+  // The kick's own projection (exact columns V^-1 B, formed once): the state is not projected
+  // again.
+  for (Eigen::Index j = 0; j < nm_; ++j) phi_end_[static_cast<std::size_t>(j)] += kick * VinvB_(j, input);
 }
 
 }  // namespace neurospike

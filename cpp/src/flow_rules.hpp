@@ -1,6 +1,10 @@
-// The thresholds of the flow's expansions, one definition for its Taylor path (flow.cpp) and
-// its modal path (flow_modal.cpp). Private to those two files.
+// The thresholds of the flow's expansions and the sums they share, one definition for every
+// flow method (flow.cpp, flow_taylor.cpp, flow_modal.cpp). Private to the flow's files.
 #pragma once
+
+#include "neurospike/roots.hpp"
+
+#include <Eigen/Core>
 
 #include <limits>
 
@@ -16,6 +20,38 @@ constexpr double kNegligible = 0x1p-57;
 constexpr double kSignificance = 64.0 * kEps;
 // See Flow::refine.
 constexpr double kAdequate = 0x1p-50;
+
+// 1/m for the recurrences' h/m: a multiplication is several times cheaper than a division in
+// the innermost loops, at the cost of one extra rounding (covered by the significance margin).
+struct Reciprocals {
+  double v[kMaxOrder + 1];
+  constexpr Reciprocals() : v() {
+    v[0] = 0.0;
+    for (int m = 1; m <= kMaxOrder; ++m) v[m] = 1.0 / m;
+  }
+};
+inline constexpr Reciprocals kInv{};
+
+// sum_j a[j] x[j] for the recurrences. With the length known at compile time (N = 1..4) the
+// products are added as a tree, (a0 x0 + a1 x1) + (a2 x2 + a3 x3): the expansion is bound by
+// the latency of A x from order to order, and a tree halves the additions on that path. Every
+// kernel uses this one order of operations, so they agree bit for bit. N = 0: a plain loop.
+template <int N>
+inline double dot(const double* a, const double* x, Eigen::Index n) {
+  if constexpr (N == 1) {
+    return a[0] * x[0];
+  } else if constexpr (N == 2) {
+    return a[0] * x[0] + a[1] * x[1];
+  } else if constexpr (N == 3) {
+    return (a[0] * x[0] + a[1] * x[1]) + a[2] * x[2];
+  } else if constexpr (N == 4) {
+    return (a[0] * x[0] + a[1] * x[1]) + (a[2] * x[2] + a[3] * x[3]);
+  } else {
+    double s = 0.0;
+    for (Eigen::Index j = 0; j < n; ++j) s += a[j] * x[j];
+    return s;
+  }
+}
 
 }  // namespace flow_rules
 }  // namespace neurospike

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numeric>
 
@@ -102,9 +103,14 @@ void refine(const Eigen::MatrixXd& A, Eigen::MatrixXcd& Vc, Eigen::VectorXcd& la
 
 }  // namespace
 
-bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out) {
+bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why) {
+  auto refuse = [why](RefusalReason r, std::string detail) {
+    if (why) *why = Refusal{r, std::move(detail)};
+    return false;
+  };
+  auto failed = [&refuse](const char* what) { return refuse(RefusalReason::DecompositionFailed, what); };
   const Eigen::Index n = A.rows();
-  if (n == 0) return false;
+  if (n == 0) return failed("the plant has no states");
   // Balance first (exactly, in powers of two): a change of units scales the eigenvectors'
   // components apart and with them the basis' condition number; balancing undoes it.
   const std::vector<int> e = osborne_exponents(A);
@@ -113,10 +119,10 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out) {
     for (Eigen::Index j = 0; j < n; ++j)
       As(i, j) = std::ldexp(As(i, j), e[static_cast<std::size_t>(j)] - e[static_cast<std::size_t>(i)]);
   Eigen::EigenSolver<Eigen::MatrixXd> es(As, true);
-  if (es.info() != Eigen::Success) return false;
+  if (es.info() != Eigen::Success) return failed("the eigenvalue iteration did not converge");
   Eigen::MatrixXd W = es.pseudoEigenvectors();
   const Eigen::MatrixXd D0 = es.pseudoEigenvalueMatrix();
-  if (!W.allFinite() || !D0.allFinite()) return false;
+  if (!W.allFinite() || !D0.allFinite()) return failed("the eigenvectors are not finite");
 
   std::vector<Mode> modes;
   for (Eigen::Index i = 0; i < n;) {
@@ -125,17 +131,17 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out) {
     if (i + 1 < n && D0(i, i + 1) != 0.0) {
       // Eigen's 2x2 block of the pair a +- i b is [[a, b], [-b, a]].
       const double a = D0(i, i), b = D0(i, i + 1);
-      if (D0(i + 1, i) != -b || D0(i + 1, i + 1) != a) return false;
+      if (D0(i + 1, i) != -b || D0(i + 1, i + 1) != a) return failed("a complex pair's block is not in normal form");
       m.pair = true;
       m.lambda = {a, -b};
       const double s = W.middleCols(i, 2).norm();
-      if (!(s > 0.0)) return false;
+      if (!(s > 0.0)) return refuse(RefusalReason::Defective, "an eigenvector is zero");
       W.middleCols(i, 2) /= s;
       i += 2;
     } else {
       m.lambda = {D0(i, i), 0.0};
       const double s = W.col(i).norm();
-      if (!(s > 0.0)) return false;
+      if (!(s > 0.0)) return refuse(RefusalReason::Defective, "an eigenvector is zero");
       W.col(i) /= s;
       i += 1;
     }
@@ -163,7 +169,7 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out) {
       }
     }
     refine(As, Vc, lam, conj_of, 2);
-    if (!Vc.allFinite() || !lam.allFinite()) return false;
+    if (!Vc.allFinite() || !lam.allFinite()) return failed("the refined eigenpairs are not finite");
     for (Mode& m : modes) {
       if (m.pair) {
         // Keep the pair conjugate: its two refined halves agree to rounding.
@@ -191,12 +197,22 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out) {
   // eigenvectors, caught by the condition number below, and a failed iteration a residual.
   const Eigen::MatrixXd R = As * W - W * D;
   const double normA = norm1(As);
-  if (!(norm1(R) <= 64.0 * static_cast<double>(n) * kEps * std::max(normA, 1e-300) * norm1(W))) return false;
+  if (!(norm1(R) <= 64.0 * static_cast<double>(n) * kEps * std::max(normA, 1e-300) * norm1(W)))
+    return failed("the eigenpairs do not reproduce A to rounding (residual check)");
   const Eigen::FullPivLU<Eigen::MatrixXd> lu(W);
-  if (!lu.isInvertible()) return false;
+  if (!lu.isInvertible())
+    return refuse(RefusalReason::Defective,
+                  "the eigenvectors are linearly dependent (A has a Jordan block: not diagonalisable)");
   const Eigen::MatrixXd Winv = lu.inverse();
   const double cond = norm1(W) * norm1(Winv);
-  if (!(cond <= kMaxModalCondition)) return false;
+  if (!(cond <= kMaxModalCondition)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "ill-conditioned basis cond(V) = %.3g > %.0e (after balancing): A is defective or "
+                  "nearly so, and the modal flow would be exact only to about cond(V) ulps",
+                  cond, kMaxModalCondition);
+    return refuse(cond > 1e12 ? RefusalReason::Defective : RefusalReason::IllConditioned, buf);
+  }
 
   // Fold the balancing into the basis: x = S W f, f = W^-1 S^-1 x, exactly.
   out.V = W;
@@ -235,26 +251,32 @@ double fast_modes(const std::vector<Mode>& modes, double mu_max, std::vector<cha
   return slow;
 }
 
-bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out) {
-  if (!modal_decomposition(A, out)) return false;
+bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out, Refusal* why) {
+  if (!modal_decomposition(A, out, why)) return false;
   std::vector<char> fast;
   out.slow_rate = fast_modes(out.modes, mu_max, fast);
   for (std::size_t j = 0; j < fast.size(); ++j) out.modes[j].fast = fast[j] != 0;
   return true;
 }
 
-std::shared_ptr<const ModalBasis> ModalCache::get(const Eigen::MatrixXd& A) {
+std::shared_ptr<const ModalBasis> ModalCache::get(const Eigen::MatrixXd& A, Refusal* why) {
   {
     const std::lock_guard<std::mutex> lock(mutex_);
-    if (computed_ && A.rows() == A_.rows() && A.cols() == A_.cols() && A == A_) return basis_;
+    if (computed_ && A.rows() == A_.rows() && A.cols() == A_.cols() && A == A_) {
+      if (why && !basis_) *why = refusal_;
+      return basis_;
+    }
   }
   // Outside the lock: threads of a batch wait for nobody's O(n^3).
   auto basis = std::make_shared<ModalBasis>();
   std::shared_ptr<const ModalBasis> result;
-  if (modal_decomposition(A, *basis)) result = std::move(basis);
+  Refusal refusal;
+  if (modal_decomposition(A, *basis, &refusal)) result = std::move(basis);
+  if (why && !result) *why = refusal;
   const std::lock_guard<std::mutex> lock(mutex_);
   A_ = A;
   basis_ = result;
+  refusal_ = std::move(refusal);
   computed_ = true;
   return result;
 }

@@ -14,7 +14,12 @@ namespace neurospike {
 Samples sample_arc(const System& system, const SegmentView& segments, double t_end,
                    const Eigen::Ref<const Eigen::VectorXd>& times) {
   system.validate();
-  Flow flow(system);
+  // The run's own method: Auto would decide again, and could decide otherwise (the sampled
+  // values would then not be those of the run's flow, only close to them).
+  if (segments.method == FlowMethod::Auto)
+    throw std::invalid_argument("sample_arc needs the flow method the run took, not 'auto'");
+  const std::unique_ptr<Flow> flow_owner = make_flow(system, segments.method);
+  Flow& flow = *flow_owner;
   const Eigen::Index n = system.nstates();
   const Eigen::Index K = system.npairs();
   const Eigen::Index p = system.C.rows();

@@ -70,7 +70,7 @@ void SegmentLog::clear() {
 
 Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eigen::MatrixXd& xi0,
                      const Options& options, double window_start)
-    : sys_(system), flow_((sys_.validate(), sys_), options.flow), opt_(options) {
+    : sys_(system), flow_(make_flow((sys_.validate(), sys_), options.flow, &declined_)), opt_(options) {
   const Eigen::Index n = sys_.nstates();
   const Eigen::Index K = sys_.npairs();
   if (x0.size() != n) {
@@ -103,7 +103,7 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   if (!std::isfinite(window_start))
     throw std::invalid_argument("window_start must be finite");
 
-  z_.setZero(flow_.dim());
+  z_.setZero(flow_->dim());
   z_.head(n) = x0;
   for (Eigen::Index k = 0; k < K; ++k) {
     z_[n + 2 * k] = xi0(k, 0);
@@ -111,7 +111,7 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   }
   z_next_ = z_;
   z_report_ = z_;
-  pattern_.assign(flow_.watched().size(), 0);
+  pattern_.assign(flow_->watched().size(), 0);
   must_fire_.assign(static_cast<std::size_t>(2 * K), 0);
   cand_.assign(static_cast<std::size_t>(2 * K), std::numeric_limits<double>::infinity());
   y_.assign(static_cast<std::size_t>(sys_.C.rows()), 0.0);
@@ -121,7 +121,7 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   if (opt_.record) {
     // Room for a typical short run up front: growing eight logs from empty by doubling costs
     // about as much as recording itself on a run of a few hundred spikes.
-    const std::size_t r = 256, d = static_cast<std::size_t>(flow_.dim());
+    const std::size_t r = 256, d = static_cast<std::size_t>(flow_->dim());
     spikes_.time.reserve(r);
     spikes_.pair.reserve(r);
     spikes_.neuron.reserve(r);
@@ -129,21 +129,22 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
     spikes_.z_before.reserve(r * d);
     segments_.time.reserve(r);
     segments_.z.reserve(r * d);
-    segments_.sign.reserve(r * flow_.watched().size());
+    segments_.sign.reserve(r * flow_->watched().size());
   }
-  flow_.set_piece(0.0);
+  flow_->set_piece(0.0);
   update_next_break();
   // Steps are at most 1 / ||M||_inf long; refuse horizons that would need more steps than
   // could ever run (a leak or gain of 1e300, say) instead of appearing to hang. The limit is
   // years of steps, so that a far horizon bounded by max_jumps ("run 1e6 spikes") still runs.
-  const double steps_needed = opt_.t_final / flow_.max_step();
+  const double steps_needed = opt_.t_final / flow_->max_step();
   if (steps_needed > 1e15) {
     std::ostringstream s;
-    s << "the closed loop's rate ||M||_inf = " << 1.0 / flow_.max_step() << " needs about "
+    s << "the closed loop's rate ||M||_inf = " << 1.0 / flow_->max_step() << " needs about "
       << steps_needed << " steps to reach t_final = " << opt_.t_final
       << " (more than 1e15): rescale time or the plant/neuron parameters";
     throw std::invalid_argument(s.str());
   }
+  segments_.method = flow_->method();
   note_state_for_metrics();
   check_state();  // an initial state beyond state_bound stops the run at t = 0
 }
@@ -183,7 +184,7 @@ void Simulator::note_state_for_metrics() {
   const Eigen::Index n = sys_.nstates();
   for (Eigen::Index i = 0; i < n; ++i)
     metrics_.max_abs_x_window = std::max(metrics_.max_abs_x_window, std::abs(z_[i]));
-  flow_.outputs(z_.data(), y_.data());
+  flow_->outputs(z_.data(), y_.data());
   for (double y : y_) metrics_.max_abs_y_window = std::max(metrics_.max_abs_y_window, std::abs(y));
 }
 
@@ -205,7 +206,7 @@ bool Simulator::check_state() {
 bool Simulator::fire_ready() {
   const Eigen::Index n = sys_.nstates();
   const Eigen::Index K = sys_.npairs();
-  const Eigen::Index dim = flow_.dim();
+  const Eigen::Index dim = flow_->dim();
   bool fired = false;
   for (Eigen::Index k = 0; k < K; ++k) {
     const NeuronPair& p = sys_.pairs[static_cast<std::size_t>(k)];
@@ -229,9 +230,7 @@ bool Simulator::fire_ready() {
       // Eq. (JumpMap): neuron 1 kicks by -B alpha_1, neuron 2 by +B alpha_2; only the firing
       // potential resets.
       const double kick = (l == 0) ? -p.alpha[0] : p.alpha[1];
-      flow_.before_kick(z_.data());
-      for (Eigen::Index r = 0; r < n; ++r) z_[r] += kick * sys_.B(r, p.input);
-      flow_.after_kick(z_.data(), p.input, kick);
+      flow_->jump(z_.data(), p.input, kick);
       z_[i] = 0.0;
       ++j_;
       ++metrics_.spikes;
@@ -277,7 +276,7 @@ NS_INLINE Simulator::Step Simulator::choose_step() const {
   // the steps (and so every rounding) do not depend on how the run is cut into calls.
   Step st;
   const double to_end = (opt_.t_final - t_hi_) - t_lo_;
-  st.h = std::min({flow_.max_step(), h_hint_, to_end});
+  st.h = std::min({flow_->max_step(), h_hint_, to_end});
   if (sys_.has_signals() && next_break_ < std::numeric_limits<double>::infinity()) {
     const double to_bp = (next_break_ - t_hi_) - t_lo_;
     if (to_bp <= st.h) {
@@ -293,27 +292,27 @@ NS_INLINE void Simulator::expand_step(Step& st) {
   // Expand the flow; where a tail would not be negligible against the event function it
   // encloses (magnitudes far apart), halve the step: the tails shrink like h^(p+1).
   for (int halvings = 0;; ++halvings) {
-    flow_.expand_outputs(z_.data(), st.h);
-    if (flow_.shorter_step() < st.h) {
-      st.h = flow_.shorter_step();
+    flow_->expand_outputs(z_.data(), st.h, flow_continued_);
+    if (flow_->shorter_step() < st.h) {
+      st.h = flow_->shorter_step();
       st.short_step = true;
       st.to_break = st.to_final = false;
-      flow_.expand_outputs(z_.data(), st.h);
+      flow_->expand_outputs(z_.data(), st.h, flow_continued_);
     }
-    flow_.expand_potentials(flow_.signs());
-    if (flow_.refine() || halvings == 60) break;
+    flow_->expand_potentials(flow_->signs());
+    if (flow_->refine() || halvings == 60) break;
     st.h *= 0.5;
     st.to_break = st.to_final = false;
   }
-  const int nw = static_cast<int>(flow_.watched().size());
-  const std::int8_t* sign = flow_.signs();
+  const int nw = static_cast<int>(flow_->watched().size());
+  const std::int8_t* sign = flow_->signs();
   for (int w = 0; w < nw; ++w)
     if (sign[w] != pattern_[static_cast<std::size_t>(w)]) {
       segment_due_ = true;
       pattern_[static_cast<std::size_t>(w)] = sign[w];
     }
   if (segment_due_ && opt_.record) {
-    const Eigen::Index dim = flow_.dim();
+    const Eigen::Index dim = flow_->dim();
     segments_.time.push_back(t_hi_);
     segments_.z.insert(segments_.z.end(), z_.data(), z_.data() + dim);
     segments_.sign.insert(segments_.sign.end(), pattern_.begin(), pattern_.end());
@@ -334,7 +333,7 @@ NS_INLINE bool Simulator::search_events(double h, double& best) {
 NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
   const Eigen::Index n = sys_.nstates();
   const Eigen::Index K = sys_.npairs();
-  const int p = flow_.order();
+  const int p = flow_->order();
   bool event = false;
   // Threshold searches in two passes. First, every integrating potential's polynomial
   // delta - xi(tau) is gathered, and those clearly above zero on the whole step are set
@@ -345,7 +344,7 @@ NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
   const std::size_t stride = static_cast<std::size_t>(kMaxOrder + 1);
   for (Eigen::Index k = 0; k < K; ++k) {
     const NeuronPair& pr = sys_.pairs[static_cast<std::size_t>(k)];
-    const std::int8_t s = pattern_[static_cast<std::size_t>(flow_.watched_index(k))];
+    const std::int8_t s = pattern_[static_cast<std::size_t>(flow_->watched_index(k))];
     for (int l = 0; l < 2; ++l) {
       const std::size_t fi = static_cast<std::size_t>(2 * k + l);
       cand_[fi] = std::numeric_limits<double>::infinity();  // no zero on this step
@@ -354,20 +353,20 @@ NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
       double* c = poly_.data() + fi * stride;
       // In the caller's units: the flow's coefficients times a power of two (exact), or as
       // they are for the unscaled plants that are most of the runs.
-      const double sc = flow_.scale(i);
-      const double xi0 = sc * flow_.coeff(0)[i];
+      const double sc = flow_->scale(i);
+      const double xi0 = sc * flow_->coeff(0)[i];
       c[0] = pr.delta[l] - xi0;
-      c[1] = -sc * flow_.coeff(1)[i];
+      c[1] = -sc * flow_->coeff(1)[i];
       double rest = 0.0, sum = 0.0;
-      if (flow_.scaled()) {
+      if (flow_->scaled()) {
         for (int m = 2; m <= p; ++m) {
-          c[m] = -sc * flow_.coeff(m)[i];
+          c[m] = -sc * flow_->coeff(m)[i];
           rest += std::abs(c[m]);
           sum += c[m];
         }
       } else {
         for (int m = 2; m <= p; ++m) {
-          c[m] = -flow_.coeff(m)[i];
+          c[m] = -flow_->coeff(m)[i];
           rest += std::abs(c[m]);
           sum += c[m];
         }
@@ -379,12 +378,12 @@ NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
       // Those magnitudes are taken where the potential is evaluated (delta, |xi(0)| and
       // sum |c_m| tau^m), not over the whole step: a potential far from its threshold's
       // scale at tau = 1 (a tiny threshold, a large drive) is still decided at its own scale.
-      const Enclosure enc{flow_.potential_tail(2 * k + l), 16.0 * kEps,
+      const Enclosure enc{flow_->potential_tail(2 * k + l), 16.0 * kEps,
                           pr.delta[l] + std::abs(xi0)};
       // On the modal path, the fast modes' exponentials too; their amplitudes bound them.
       int nterms = 0;
       double tb = 0.0;
-      const ExpTerm* terms = flow_.potential_terms(2 * k + l, nterms, tb);
+      const ExpTerm* terms = flow_->potential_terms(2 * k + l, nterms, tb);
       if (clearly_positive(c[0], c[1], rest, 1.0, radius_at(enc, c[1], rest, 1.0) + tb)) continue;
       const double end = c[0] + c[1] + sum;  // about p(1)
       Candidate& cd = cands_[static_cast<std::size_t>(ncand++)];
@@ -420,15 +419,15 @@ NS_INLINE bool Simulator::search_thresholds(double h, double& best) {
 }
 
 NS_INLINE bool Simulator::search_switches(double& best) {
-  const int nw = static_cast<int>(flow_.watched().size());
-  const int p = flow_.order();
+  const int nw = static_cast<int>(flow_->watched().size());
+  const int p = flow_->order();
   double coeffs[kMaxOrder + 1];
   bool event = false;
   for (int w = 0; w < nw; ++w) {
     const std::int8_t s = pattern_[static_cast<std::size_t>(w)];
     if (s == 0) continue;  // output vanishes identically on this step
-    const int k0 = flow_.zero_order(w);
-    const double* y = flow_.output_coeff(w);
+    const int k0 = flow_->zero_order(w);
+    const double* y = flow_->output_coeff(w);
     const int deg = p - k0;
     if (deg < 1) continue;  // a non-zero constant: no switch
     // Divide out the zero of order k0 at the start (a switch or a touch just handled).
@@ -439,9 +438,9 @@ NS_INLINE bool Simulator::search_switches(double& best) {
     // shortens a step that starts at a zero while they move the output.
     int nterms = 0;
     double tb = 0.0;
-    const ExpTerm* terms = flow_.output_terms(w, nterms, tb);
+    const ExpTerm* terms = flow_->output_terms(w, nterms, tb);
     if (nterms > 0 && k0 != 0) throw std::logic_error("fast modes at an output's zero (please report this plant)");
-    if (clearly_positive(s * poly[0], s * poly[1], rest, best, flow_.output_radius(w) + tb)) continue;
+    if (clearly_positive(s * poly[0], s * poly[1], rest, best, flow_->output_radius(w) + tb)) continue;
     if (s < 0) {
       for (int m = 0; m <= deg; ++m) coeffs[m] = -poly[m];
       poly = coeffs;
@@ -453,9 +452,9 @@ NS_INLINE bool Simulator::search_switches(double& best) {
       terms = neg_terms_.data();
     }
     double root;
-    const bool found = nterms > 0 ? first_nonpositive(poly, deg, Enclosure{flow_.output_radius(w), 0.0, 0.0}, terms,
+    const bool found = nterms > 0 ? first_nonpositive(poly, deg, Enclosure{flow_->output_radius(w), 0.0, 0.0}, terms,
                                                       nterms, best, root)
-                                  : first_nonpositive(poly, deg, flow_.output_radius(w), best, root);
+                                  : first_nonpositive(poly, deg, flow_->output_radius(w), best, root);
     if (found && root < best) {
       best = root;
       event = true;
@@ -472,9 +471,9 @@ NS_INLINE double Simulator::simultaneity(double h, double tau) const {
 
 NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
   const Eigen::Index n = sys_.nstates();
-  const Eigen::Index dim = flow_.dim();
-  flow_.evaluate(event ? tau : 1.0, z_next_.data());
-  flow_.remember(z_next_.data());
+  const Eigen::Index dim = flow_->dim();
+  flow_->advance(event ? tau : 1.0, z_next_.data());
+  flow_continued_ = true;
   for (Eigen::Index i = 0; i < dim; ++i)
     if (!std::isfinite(z_next_[i])) {
       term_ = Termination::NonFinite;
@@ -494,7 +493,7 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
   }
   // A step shortened for a zero at its start says nothing of the steps the flow allows next.
   if (!(st.short_step && !event))
-    h_hint_ = event ? std::max({4.0 * h * tau, 0.5 * h, 1e-3 * flow_.max_step()}) : 2.0 * h;
+    h_hint_ = event ? std::max({4.0 * h * tau, 0.5 * h, 1e-3 * flow_->max_step()}) : 2.0 * h;
   if (event) {
     for (std::size_t fi = 0; fi < cand_.size(); ++fi)
       if (cand_[fi] <= tau + tol) must_fire_[fi] = 1;
@@ -544,14 +543,14 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
     }
     ++steps_;
     if (sys_.has_signals() && t_hi_ >= next_break_) {
-      flow_.set_piece(t_hi_);
-      z_[flow_.dim() - 1] = 0.0;
+      flow_->set_piece(t_hi_);
+      z_[flow_->dim() - 1] = 0.0;
       update_next_break();
       segment_due_ = true;
     }
     Step st = choose_step();
     expand_step(st);
-    if (!flow_.finite()) {
+    if (!flow_->finite()) {
       term_ = Termination::NonFinite;
       return term_;
     }
@@ -560,7 +559,7 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
     // A target inside this step (a chunk boundary) does not cut it: the state there is read
     // off the expansion and the step is taken again, identically, by the next call.
     if ((event ? st.h * tau : st.h) > remaining) {
-      flow_.evaluate(remaining / st.h, z_report_.data());
+      flow_->evaluate(remaining / st.h, z_report_.data());
       paused_ = true;
       t_report_ = t_target;
       --steps_;

@@ -34,7 +34,8 @@ TEST(Flow, ScalarPotentialClosedForm) {
   // xi_1(t) = x0 (e^{a t} - e^{-mu t}) / (a + mu) while x > 0, xi_2 leaks.
   const double a = 1.0, mu = 0.5, x0 = 20.0;
   System s = scalar_system(a, mu);
-  Flow f(s, FlowMethod::Taylor);  // the Taylor model itself, as in every test here
+  const auto f_owner = make_flow(s, FlowMethod::Taylor);
+  Flow& f = *f_owner;  // the Taylor model itself, as in every test here
   double z[3] = {x0, 0.0, 0.07};
   std::int8_t sign[1] = {1};
   const double t = 0.9;
@@ -52,7 +53,8 @@ TEST(Flow, RotationIsExact) {
   s.B(1, 0) = 1.0;
   s.C = Eigen::MatrixXd::Zero(1, 2);
   s.C(0, 0) = 1.0;
-  Flow f(s, FlowMethod::Taylor);
+  const auto f_owner = make_flow(s, FlowMethod::Taylor);
+  Flow& f = *f_owner;
   double z[4] = {1.0, 0.0, 0.0, 0.0};
   std::int8_t sign[1] = {1};
   f.propagate(z, sign, 0.3);  // y = cos(3t) > 0 on [0, 0.3]
@@ -69,7 +71,8 @@ TEST(Flow, JordanBlockIsExact) {
   s.B = Eigen::MatrixXd::Ones(2, 1);
   s.C = Eigen::MatrixXd::Zero(1, 2);
   s.C(0, 0) = 1.0;
-  Flow f(s, FlowMethod::Taylor);
+  const auto f_owner = make_flow(s, FlowMethod::Taylor);
+  Flow& f = *f_owner;
   double z[4] = {0.3, 2.0, 0.0, 0.0};
   std::int8_t sign[1] = {1};
   const double t = 5.0;
@@ -80,9 +83,10 @@ TEST(Flow, JordanBlockIsExact) {
 
 TEST(Flow, TailBoundIsTiny) {
   System s = scalar_system(1.0, 0.5);
-  Flow f(s, FlowMethod::Taylor);
+  const auto f_owner = make_flow(s, FlowMethod::Taylor);
+  Flow& f = *f_owner;
   double z[3] = {20.0, 0.0, 0.0};
-  f.expand_outputs(z, f.max_step());
+  f.expand_outputs(z, f.max_step(), false);
   std::int8_t sign[1] = {1};
   f.expand_potentials(sign);
   EXPECT_LT(f.tail(), 1e-15 * 20.0);
@@ -97,9 +101,10 @@ TEST(Flow, OutputSignFromFirstSignificantDerivative) {
   s.B = Eigen::MatrixXd::Ones(2, 1);
   s.C = Eigen::MatrixXd::Zero(1, 2);
   s.C(0, 0) = 1.0;
-  Flow f(s, FlowMethod::Taylor);
+  const auto f_owner = make_flow(s, FlowMethod::Taylor);
+  Flow& f = *f_owner;
   double z[4] = {0.0, -1.0, 0.0, 0.0};
-  f.expand_outputs(z, 0.1);
+  f.expand_outputs(z, 0.1, false);
   EXPECT_EQ(f.signs()[0], -1);
   EXPECT_EQ(f.zero_order(0), 1);
 }
@@ -136,7 +141,8 @@ TEST(Flow, FusedSmallSystemKernelMatchesTheGeneralPathBitForBit) {
         general.disturbance.values = Eigen::MatrixXd::Zero(1, 1);
         ASSERT_NO_THROW(fast.validate());
         ASSERT_NO_THROW(general.validate());
-        Flow ff(fast, FlowMethod::Taylor), fg(general, FlowMethod::Taylor);
+        const auto ff_owner = make_flow(fast, FlowMethod::Taylor), fg_owner = make_flow(general, FlowMethod::Taylor);
+        Flow &ff = *ff_owner, &fg = *fg_owner;
         const Eigen::Index dim = n + 2 * npairs;
         ASSERT_EQ(fg.dim(), dim + 1);
         std::vector<double> zf(static_cast<std::size_t>(dim)), zg(static_cast<std::size_t>(dim + 1), 0.0);
@@ -145,8 +151,8 @@ TEST(Flow, FusedSmallSystemKernelMatchesTheGeneralPathBitForBit) {
           zg[static_cast<std::size_t>(i)] = zf[static_cast<std::size_t>(i)];
         }
         const double h = 0.9 * std::min(ff.max_step(), fg.max_step());
-        ff.expand_outputs(zf.data(), h);
-        fg.expand_outputs(zg.data(), h);
+        ff.expand_outputs(zf.data(), h, false);
+        fg.expand_outputs(zg.data(), h, false);
         const int nw = static_cast<int>(ff.watched().size());
         for (int w = 0; w < nw; ++w) ASSERT_EQ(ff.signs()[w], fg.signs()[w]);
         ff.expand_potentials(ff.signs());
@@ -201,11 +207,12 @@ TEST(Flow, GeneralKernelMatchesALongDoubleRecurrence) {
         s.disturbance.values = Eigen::MatrixXd::Constant(1, 1, 0.3);
       }
       ASSERT_NO_THROW(s.validate());
-      Flow f(s, FlowMethod::Taylor);
+      const auto f_owner = make_flow(s, FlowMethod::Taylor);
+      Flow& f = *f_owner;
       std::vector<double> z(static_cast<std::size_t>(f.dim()), 0.0);
       for (int i = 0; i < n; ++i) z[static_cast<std::size_t>(i)] = u(rng);
       const double h = 0.9 * f.max_step();
-      f.expand_outputs(z.data(), h);
+      f.expand_outputs(z.data(), h, false);
       f.expand_potentials(f.signs());
       ASSERT_TRUE(f.refine());
       // Long-double recurrence of x (the disturbance enters as E v0 at order 1) and of |.|.
@@ -262,7 +269,8 @@ TEST(Flow, UnrolledOutputsMatchLongDouble) {
         s.noise.values = Eigen::MatrixXd::NullaryExpr(2, 3, [&]() { return u(rng); });
       }
       ASSERT_NO_THROW(s.validate());
-      Flow f(s, FlowMethod::Taylor);
+      const auto f_owner = make_flow(s, FlowMethod::Taylor);
+      Flow& f = *f_owner;
       std::vector<double> z(static_cast<std::size_t>(f.dim()), 0.0), y(3);
       for (int i = 0; i < n; ++i) z[static_cast<std::size_t>(i)] = 1e3 * u(rng);
       f.outputs(z.data(), y.data());

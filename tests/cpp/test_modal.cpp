@@ -163,12 +163,13 @@ TEST(ModalFlow, ClosedFormMatchesTheMatrixExponential) {
   s.B = Eigen::MatrixXd::Ones(4, 1);
   s.C = Eigen::MatrixXd::Ones(1, 4);
   s.pairs = {pair(0.1, 0.5, 1e9)};
-  Flow f(s, FlowMethod::Modal);
-  ASSERT_TRUE(f.modal());
+  const auto f_owner = make_flow(s, FlowMethod::Modal);
+  Flow& f = *f_owner;
+  ASSERT_TRUE(f.method() == FlowMethod::Modal);
   std::vector<double> z = {0.3, -1.2, 0.8, 2.0, 0.0, 0.0};
   const Eigen::Vector4d x0(z[0], z[1], z[2], z[3]);
   const double h = 0.7 * f.max_step();
-  f.expand_outputs(z.data(), h);
+  f.expand_outputs(z.data(), h, false);
   ASSERT_FALSE(f.shorter_step() < h);
   f.expand_potentials(f.signs());
   ASSERT_TRUE(f.refine());
@@ -196,7 +197,7 @@ TEST(ModalFlow, RunsAgreeWithTheTaylorPath) {
     Simulator b(s, x0, Eigen::MatrixXd::Zero(2, 2), opts(4.0, FlowMethod::Modal));
     a.advance_to(4.0);
     b.advance_to(4.0);
-    ASSERT_TRUE(b.flow().modal());
+    ASSERT_TRUE(b.flow().method() == FlowMethod::Modal);
     ASSERT_GT(a.spikes().size(), 10u);
     // Chaotic arcs drift apart eventually; the first 30 spikes stay together.
     const std::size_t N = std::min<std::size_t>(30, a.spikes().size());
@@ -224,7 +225,7 @@ TEST(ModalFlow, StiffFirstSpikesMatchTheirClosedForm) {
     const double x1 = 0.4, x2 = 3.0;
     Simulator sim(s, (Eigen::VectorXd(2) << x1, x2).finished(), Eigen::MatrixXd::Zero(1, 2),
                   opts(1.0, FlowMethod::Auto));
-    ASSERT_TRUE(sim.flow().modal()) << l2;
+    ASSERT_TRUE(sim.flow().method() == FlowMethod::Modal) << l2;
     sim.advance_to(1.0);
     ASSERT_GE(sim.spikes().size(), 1u) << l2;
     const long double a = 0.5L, b = l2;
@@ -262,20 +263,37 @@ TEST(ModalFlow, ModalIsRefusedWhereItDoesNotApply) {
   jordan.B = Eigen::MatrixXd::Ones(2, 1);
   jordan.C = Eigen::MatrixXd::Ones(1, 2);
   jordan.pairs = {pair(0.1, 0.5, 0.1)};
-  EXPECT_THROW(Flow(jordan, FlowMethod::Modal), std::invalid_argument);
-  EXPECT_FALSE(Flow(jordan, FlowMethod::Auto).modal());
+  EXPECT_THROW(make_flow(jordan, FlowMethod::Modal), std::invalid_argument);
+  // The refusal says why: a Jordan block is defective.
+  try {
+    make_flow(jordan, FlowMethod::Modal);
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("(defective)"), std::string::npos) << e.what();
+  }
+  Refusal why;
+  ModalBasis basis;
+  EXPECT_FALSE(modal_decomposition(jordan.A, basis, &why));
+  EXPECT_EQ(why.reason, RefusalReason::Defective) << why.detail;
+  EXPECT_TRUE(why.inexact());
+  // Auto says why it kept the Taylor flow; a forced method declines nothing.
+  Refusal declined;
+  EXPECT_EQ(make_flow(stiff_plant({1.0, -1.0, -2.0}, 3), FlowMethod::Auto, &declined)->method(), FlowMethod::Taylor);
+  EXPECT_EQ(declined.reason, RefusalReason::NoFastModes) << declined.detail;
+  EXPECT_EQ(make_flow(stiff_plant({1.0, -1.0, -2.0}, 3), FlowMethod::Modal, &declined)->method(), FlowMethod::Modal);
+  EXPECT_FALSE(declined);
+  EXPECT_FALSE(make_flow(jordan, FlowMethod::Auto)->method() == FlowMethod::Modal);
   // Signals force the modes; a stiff plant with them still takes the modal path.
   System signals = stiff_plant({1.0, -1e6}, 2);
   signals.E = Eigen::MatrixXd::Ones(2, 1);
   signals.disturbance.times = Eigen::VectorXd::Zero(1);
   signals.disturbance.values = Eigen::MatrixXd::Constant(1, 1, 0.3);
-  EXPECT_TRUE(Flow(signals, FlowMethod::Auto).modal());
+  EXPECT_TRUE(make_flow(signals, FlowMethod::Auto)->method() == FlowMethod::Modal);
   // Small plants without fast modes keep the Taylor path under Auto.
-  EXPECT_FALSE(Flow(stiff_plant({1.0, -1.0, -2.0}, 3), FlowMethod::Auto).modal());
-  EXPECT_TRUE(Flow(stiff_plant({1.0, -1.0, -1e3, -1e6}, 3), FlowMethod::Auto).modal());
+  EXPECT_FALSE(make_flow(stiff_plant({1.0, -1.0, -2.0}, 3), FlowMethod::Auto)->method() == FlowMethod::Modal);
+  EXPECT_TRUE(make_flow(stiff_plant({1.0, -1.0, -1e3, -1e6}, 3), FlowMethod::Auto)->method() == FlowMethod::Modal);
   // Non-stiff plants take it from 32 states, where it costs half the Taylor path or less.
-  EXPECT_FALSE(Flow(random_plant(16, 1, 5), FlowMethod::Auto).modal());
-  EXPECT_TRUE(Flow(random_plant(32, 1, 5), FlowMethod::Auto).modal());
+  EXPECT_FALSE(make_flow(random_plant(16, 1, 5), FlowMethod::Auto)->method() == FlowMethod::Modal);
+  EXPECT_TRUE(make_flow(random_plant(32, 1, 5), FlowMethod::Auto)->method() == FlowMethod::Modal);
 }
 
 // Runs s from x0 on both paths to t = 1 (at most 60 spikes) and compares their first 20 spikes
@@ -288,7 +306,7 @@ std::size_t expect_same_first_spikes(const System& s, const Eigen::VectorXd& x0,
   Simulator b(s, x0, xi0, om);
   a.advance_to(1.0);
   b.advance_to(1.0);
-  EXPECT_TRUE(b.flow().modal());
+  EXPECT_TRUE(b.flow().method() == FlowMethod::Modal);
   const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
   EXPECT_GE(b.spikes().size(), N) << trial;
   for (std::size_t i = 0; i < std::min(N, b.spikes().size()); ++i) {

@@ -30,6 +30,7 @@ struct BatchOutcome {
   Metrics metrics;
   double t_end = 0.0;
   long long steps = 0;
+  FlowMethod flow = FlowMethod::Auto;  // the flow method the run took (Auto: not made)
   Eigen::VectorXd final_state;
   std::string error;  // non-empty if the run could not be made (bad input); others go on
   SpikeLog spikes;    // filled only for keep_events runs
@@ -82,6 +83,7 @@ struct SweepRows {
   const RandomSignal* disturbance = nullptr;   // replaces the base's disturbance (E stays the base's)
   long long max_jumps = std::numeric_limits<long long>::max();
   double state_bound = std::numeric_limits<double>::infinity();
+  FlowMethod flow = FlowMethod::Auto;  // for every row (a row that refuses a forced one fails)
 };
 
 // Throws std::invalid_argument if the columns do not fit the base (entry out of range, no

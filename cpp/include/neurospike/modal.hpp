@@ -2,6 +2,8 @@
 // diagonal, so that every mode moves in closed form, phi_j(t) = e^{lambda_j t} phi_j(0).
 #pragma once
 
+#include "neurospike/refusal.hpp"
+
 #include <Eigen/Dense>
 
 #include <complex>
@@ -42,10 +44,11 @@ inline constexpr double kMaxModalCondition = 1e4;
 // the fast modes marked against the leaks mu_max. False, leaving `out` unspecified, when A is
 // not diagonalisable with a basis conditioned better than kMaxModalCondition (Jordan blocks,
 // nearly repeated eigenvalues with close eigenvectors) or the decomposition fails its residual
-// check.
-bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out);
+// check; `why`, if given, then says which (Defective, IllConditioned with cond(V), or
+// DecompositionFailed).
+bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out, Refusal* why = nullptr);
 // The same without marking fast modes (they depend on the leaks, the rest on A alone).
-bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out);
+bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why = nullptr);
 // Which modes are fast against the leaks mu_max (`fast`, one flag per mode); returns the slow
 // rate, the largest |lambda| of the others and the leaks.
 double fast_modes(const std::vector<Mode>& modes, double mu_max, std::vector<char>& fast);
@@ -54,14 +57,16 @@ double fast_modes(const std::vector<Mode>& modes, double mu_max, std::vector<cha
 // changed since gives a new one. Fast modes are not marked (Flow marks them for its leaks).
 class ModalCache {
  public:
-  // The decomposition of A, or null if it has none; safe from any thread.
-  std::shared_ptr<const ModalBasis> get(const Eigen::MatrixXd& A);
+  // The decomposition of A, or null (with the reason in `why`, if given) if it has none; safe
+  // from any thread.
+  std::shared_ptr<const ModalBasis> get(const Eigen::MatrixXd& A, Refusal* why = nullptr);
 
  private:
   std::mutex mutex_;
   bool computed_ = false;
   Eigen::MatrixXd A_;
   std::shared_ptr<const ModalBasis> basis_;
+  Refusal refusal_;
 };
 
 }  // namespace neurospike

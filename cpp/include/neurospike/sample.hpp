@@ -24,6 +24,7 @@ struct Samples {
 // Borrowed view of recorded flow segments (see SegmentLog), so that callers holding them in
 // their own arrays need not copy millions of segments to sample a few times.
 struct SegmentView {
+  FlowMethod method = FlowMethod::Taylor;  // the flow the run took (never Auto)
   const double* time = nullptr;
   const double* z = nullptr;            // size * dim
   const std::int8_t* sign = nullptr;    // size * watched
@@ -31,12 +32,13 @@ struct SegmentView {
 };
 
 inline SegmentView view(const SegmentLog& log) {
-  return {log.time.data(), log.z.data(), log.sign.data(), log.size()};
+  return {log.method, log.time.data(), log.z.data(), log.sign.data(), log.size()};
 }
 
 // Values at `times` (any order, each within [segments.time[0], t_end]) of the arc whose
-// segments were recorded by a Simulator on `system`. At a jump instant the post-jump value is
-// returned. Throws std::invalid_argument for times outside the recorded range or NaN.
+// segments were recorded by a Simulator on `system`, by the flow method the run took (one flow,
+// built once per call). At a jump instant the post-jump value is returned. Throws
+// std::invalid_argument for times outside the recorded range or NaN, or for a method Auto.
 Samples sample_arc(const System& system, const SegmentView& segments, double t_end,
                    const Eigen::Ref<const Eigen::VectorXd>& times);
 

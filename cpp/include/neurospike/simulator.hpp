@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <limits>
 #include <vector>
 
@@ -48,6 +49,7 @@ struct SpikeLog {
 // signal breakpoint. Between consecutive starts the flow is one fixed linear flow, so the
 // arc can be reconstructed exactly anywhere from them.
 struct SegmentLog {
+  FlowMethod method = FlowMethod::Taylor;  // the flow every segment of the run took
   std::vector<double> time;
   std::vector<double> z;         // dim() values per segment
   std::vector<std::int8_t> sign; // watched().size() values per segment
@@ -85,7 +87,9 @@ class Simulator {
   long long jumps() const { return j_; }
   Termination termination() const { return term_; }
   const System& system() const { return sys_; }
-  const Flow& flow() const { return flow_; }
+  const Flow& flow() const { return *flow_; }
+  // With flow=Auto: why the methods not taken were declined (None when forced).
+  const Refusal& flow_declined() const { return declined_; }
   const Options& options() const { return opt_; }
   const Metrics& metrics() const { return metrics_; }
   // Augmented state z = [x; xi; c] (see flow.hpp).
@@ -99,8 +103,13 @@ class Simulator {
 
  private:
   System sys_;
-  Flow flow_;
+  Refusal declined_;
+  std::unique_ptr<Flow> flow_;
   Options opt_;
+  // The flow continues from the state its last advance() produced (see Flow::expand_outputs):
+  // true from the first committed step on, since between steps z changes only by jumps (through
+  // the flow), the potentials' resets and the signal clock, none of them the plant's state.
+  bool flow_continued_ = false;
   Eigen::VectorXd z_, z_next_;
   Eigen::VectorXd z_report_;  // the state at the last target, when it fell inside a step
   bool paused_ = false;
