@@ -25,6 +25,7 @@ add_library(neurospike_core STATIC
   cpp/src/flow.cpp
   cpp/src/flow_modal.cpp
   cpp/src/modal.cpp
+  cpp/src/monitor.cpp
   cpp/src/simulator.cpp
   cpp/src/sample.cpp
   cpp/src/batch.cpp

@@ -88,8 +88,9 @@ Termination advance_released(Simulator& sim, double t) {
 }
 
 Options make_options(double t_final, std::int64_t max_jumps, double state_bound, bool record,
-                     FlowMethod flow = FlowMethod::Auto) {
+                     FlowMethod flow = FlowMethod::Auto, bool stop_diverged = true) {
   Options o;
+  o.stop_diverged = stop_diverged;
   o.flow = flow;
   o.t_final = t_final;
   o.max_jumps = max_jumps;
@@ -121,7 +122,7 @@ py::tuple metric_names() {
 
 py::tuple run_whole(const System& system, const DoubleArray& initial_state, const DoubleArray& initial_potentials,
                     double t_final, std::int64_t max_jumps, double state_bound, bool record, double window_start,
-                    FlowMethod flow) {
+                    FlowMethod flow, bool stop_diverged) {
   // Arrays in and out by hand rather than through the Eigen casters, which wrap and copy
   // every argument and result through temporary NumPy arrays: on a short run that was a
   // third of the call.
@@ -134,7 +135,8 @@ py::tuple run_whole(const System& system, const DoubleArray& initial_state, cons
   const Eigen::VectorXd x0 = Eigen::Map<const Eigen::VectorXd>(initial_state.data(), initial_state.shape(0));
   const Eigen::MatrixXd xi0 =
       Eigen::Map<const RowMajor>(initial_potentials.data(), initial_potentials.shape(0), initial_potentials.shape(1));
-  Simulator sim(system, x0, xi0, make_options(t_final, max_jumps, state_bound, record, flow), window_start);
+  Simulator sim(system, x0, xi0, make_options(t_final, max_jumps, state_bound, record, flow, stop_diverged),
+                window_start);
   const Termination term = advance_released(sim, t_final);
   const Eigen::VectorXd& z = sim.augmented_state();
   const py::ssize_t n = system.nstates(), K = system.npairs();
@@ -177,16 +179,17 @@ void bind_metrics(py::module_& m) {
 Running summaries of a run, kept whatever `record` says (read-only).
 
 Also reads as a mapping of its field names (`metrics["spikes"]`, `keys()`, `dict(metrics)`).
-The window maxima are taken at jump sides and the ends of the engine's steps with
-t >= window_start.
+max_abs_x_window is the sup of |x_i| of the arc over t >= window_start: jump sides, step ends
+and each state's turning points inside the steps; max_abs_y_window is taken at jump sides and
+step ends only.
 )doc")
       .def_readonly("spikes", &Metrics::spikes, "Spikes (jumps) so far.")
       .def_readonly("last_spike_time", &Metrics::last_spike_time, "Time of the last spike (NaN before the first).")
       .def_readonly("min_isi", &Metrics::min_isi, "Smallest inter-spike time over the whole run (inf below 2 spikes).")
       .def_readonly("min_isi_window", &Metrics::min_isi_window,
                     "Smallest inter-spike time whose later spike is at t >= window_start.")
-      .def_readonly("max_abs_x_window", &Metrics::max_abs_x_window, "max |x_i| over t >= window_start.")
-      .def_readonly("max_abs_y_window", &Metrics::max_abs_y_window, "max |y_i| over t >= window_start.")
+      .def_readonly("max_abs_x_window", &Metrics::max_abs_x_window, "sup |x_i| of the arc over t >= window_start (turning points included).")
+      .def_readonly("max_abs_y_window", &Metrics::max_abs_y_window, "max |y_i| over t >= window_start, at jump sides and step ends.")
       .def_readonly("window_start", &Metrics::window_start, "Start of the steady-state window.")
       .def("keys", [](const Metrics&) { return metric_names(); }, "The field names, in order.")
       .def("__getitem__", &metric, py::arg("name"), "The field `name`; KeyError for another name.")
@@ -266,6 +269,8 @@ void bind_simulator(py::module_& m) {
       .value("STATE_BOUND", Termination::StateBound, "max |x_i| exceeded state_bound")
       .value("NON_FINITE", Termination::NonFinite, "the state overflowed")
       .value("INTERRUPTED", Termination::Interrupted, "interrupted (Ctrl-C); events so far kept")
+      .value("DIVERGED", Termination::Diverged,
+             "the state provably outgrew what the kicks can pull back (see stop_diverged)")
       .finalize();
 
   py::native_enum<FlowMethod>(m, "FlowMethod", "enum.Enum", "How the flow between events is computed.")
@@ -287,18 +292,22 @@ with signals) is the time since the current signal piece began.
 )doc")
       .def(py::init([](const System& system, const Eigen::VectorXd& initial_state,
                        const Eigen::MatrixXd& initial_potentials, double t_final, std::int64_t max_jumps,
-                       double state_bound, bool record, double window_start, FlowMethod flow) {
-             return std::make_unique<Simulator>(system, initial_state, initial_potentials,
-                                                make_options(t_final, max_jumps, state_bound, record, flow),
-                                                window_start);
+                       double state_bound, bool record, double window_start, FlowMethod flow,
+                       bool stop_diverged) {
+             return std::make_unique<Simulator>(
+                 system, initial_state, initial_potentials,
+                 make_options(t_final, max_jumps, state_bound, record, flow, stop_diverged), window_start);
            }),
            py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"), py::kw_only(),
            py::arg("t_final"), py::arg("max_jumps"), py::arg("state_bound") = std::numeric_limits<double>::infinity(),
            py::arg("record") = true, py::arg("window_start") = 0.0, py::arg("flow") = FlowMethod::Auto,
+           py::arg("stop_diverged") = true,
            "initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; "
            "state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and "
            "flow segments; window_start begins the window of the steady-state metrics; flow "
-           "chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply).")
+           "chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply); "
+           "stop_diverged stops the run with DIVERGED once its state provably outgrows what the "
+           "kicks can pull back.")
       .def(
           "advance_to", [](Simulator& sim, double t) { return advance_released(sim, t); }, py::arg("t"),
           "Advance to min(t, t_final) or until the run terminates; returns the termination "
@@ -337,12 +346,41 @@ with signals) is the time since the current signal piece began.
   m.def("run", &run_whole, py::arg("system"), py::arg("initial_state"), py::arg("initial_potentials"),
         py::arg("t_final"), py::arg("max_jumps"), py::arg("state_bound") = std::numeric_limits<double>::infinity(),
         py::arg("record") = true, py::arg("window_start") = 0.0, py::arg("flow") = FlowMethod::Auto,
+        py::arg("stop_diverged") = true,
         "A whole run in one call, for short runs where crossing into Python costs as much as the "
         "run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination "
         "as an int code of Termination, time, state, potentials, Metrics, spikes as in "
         "Simulator.take_spikes, segments as in Simulator.take_segments or None without record). "
         "Positional arguments are accepted (keyword matching costs a microsecond here). Releases "
         "the GIL; Ctrl-C stops with INTERRUPTED.");
+
+  m.def(
+      "apply_jumps",
+      [](const System& system, const DoubleArray& z_before, const py::array_t<std::int64_t>& pair,
+         const py::array_t<std::int64_t>& neuron) {
+        // z = [x; xi; c], c only with signals (flow.hpp).
+        const py::ssize_t dim = static_cast<py::ssize_t>(system.nstates() + 2 * system.npairs() +
+                                                         (system.has_signals() ? 1 : 0));
+        if (z_before.ndim() != 2 || z_before.shape(1) != dim || pair.ndim() != 1 || neuron.ndim() != 1 ||
+            pair.shape(0) != z_before.shape(0) || neuron.shape(0) != z_before.shape(0))
+          throw std::invalid_argument("apply_jumps: z_before (N, " + std::to_string(dim) +
+                                      "), pair (N,) and neuron (N,) do not match");
+        const py::ssize_t N = z_before.shape(0);
+        py::array_t<double> out({N, dim});
+        double* z = out.mutable_data();
+        if (N > 0) std::memcpy(z, z_before.data(), static_cast<std::size_t>(N * dim) * sizeof(double));
+        const std::int64_t* k = pair.data();
+        const std::int64_t* l = neuron.data();
+        for (py::ssize_t j = 0; j < N; ++j) {
+          if (k[j] < 0 || k[j] >= system.npairs() || (l[j] != 1 && l[j] != 2))
+            throw std::invalid_argument("apply_jumps: spike " + std::to_string(j) + " names no neuron");
+          apply_jump(system, z + j * dim, static_cast<Eigen::Index>(k[j]), static_cast<int>(l[j] - 1));
+        }
+        return read_only(out);
+      },
+      py::arg("system"), py::arg("z_before"), py::arg("pair"), py::arg("neuron"),
+      "The engine's jump map applied to each spike: z just after it, (N, dim), from z just before "
+      "it (N, dim) and the neuron that fired (pair (N,), neuron 1 or 2 (N,)).");
 
   m.def("sample_arc", &sample_segments, py::arg("system"), py::arg("segment_time"), py::arg("segment_z"),
         py::arg("segment_sign"), py::arg("t_end"), py::arg("times"),

@@ -50,6 +50,7 @@ const char* to_string(Termination t) {
     case Termination::StateBound: return "state_bound";
     case Termination::NonFinite: return "non_finite";
     case Termination::Interrupted: return "interrupted";
+    case Termination::Diverged: return "diverged";
   }
   return "unknown";
 }
@@ -70,7 +71,8 @@ void SegmentLog::clear() {
 
 Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eigen::MatrixXd& xi0,
                      const Options& options, double window_start)
-    : sys_(system), flow_((sys_.validate(), sys_), options.flow), opt_(options) {
+    : sys_(system), flow_((sys_.validate(), sys_), options.flow), opt_(options), divergence_(sys_),
+      flow_maxima_(sys_) {
   const Eigen::Index n = sys_.nstates();
   const Eigen::Index K = sys_.npairs();
   if (x0.size() != n) {
@@ -111,6 +113,7 @@ Simulator::Simulator(const System& system, const Eigen::VectorXd& x0, const Eige
   }
   z_next_ = z_;
   z_report_ = z_;
+  z_window_ = z_;
   pattern_.assign(flow_.watched().size(), 0);
   must_fire_.assign(static_cast<std::size_t>(2 * K), 0);
   cand_.assign(static_cast<std::size_t>(2 * K), std::numeric_limits<double>::infinity());
@@ -226,13 +229,9 @@ bool Simulator::fire_ready() {
         spikes_.jump.push_back(j_ + 1);
         spikes_.z_before.insert(spikes_.z_before.end(), z_.data(), z_.data() + dim);
       }
-      // Eq. (JumpMap): neuron 1 kicks by -B alpha_1, neuron 2 by +B alpha_2; only the firing
-      // potential resets.
-      const double kick = (l == 0) ? -p.alpha[0] : p.alpha[1];
       flow_.before_kick(z_.data());
-      for (Eigen::Index r = 0; r < n; ++r) z_[r] += kick * sys_.B(r, p.input);
+      const double kick = apply_jump(sys_, z_.data(), k, l);
       flow_.after_kick(z_.data(), p.input, kick);
-      z_[i] = 0.0;
       ++j_;
       ++metrics_.spikes;
       if (!std::isnan(metrics_.last_spike_time)) {
@@ -249,6 +248,33 @@ bool Simulator::fire_ready() {
   }
   if (fired) segment_due_ = true;
   return true;
+}
+
+double apply_jump(const System& sys, double* z, Eigen::Index k, int l) {
+  // Eq. (JumpMap): neuron 1 kicks by -B alpha_1, neuron 2 by +B alpha_2; only the firing
+  // potential resets.
+  const NeuronPair& p = sys.pairs[static_cast<std::size_t>(k)];
+  const double kick = (l == 0) ? -p.alpha[0] : p.alpha[1];
+  const Eigen::Index n = sys.nstates();
+  for (Eigen::Index r = 0; r < n; ++r) z[r] += kick * sys.B(r, p.input);
+  z[n + 2 * k + l] = 0.0;
+  return kick;
+}
+
+void Simulator::note_flow_maxima(double t0, double h, double tau_end) {
+  // The arc between the step's ends: the window's start when it falls inside the step, and
+  // the turning points of each state (FlowMaxima). z_next_ holds the step's start here.
+  double tau_lo = 0.0;
+  const double* x_lo = z_next_.data();
+  if (t0 < metrics_.window_start) {
+    tau_lo = (metrics_.window_start - t0) / h;
+    flow_.evaluate(tau_lo, z_window_.data());
+    x_lo = z_window_.data();
+    for (Eigen::Index i = 0; i < sys_.nstates(); ++i)
+      metrics_.max_abs_x_window = std::max(metrics_.max_abs_x_window, std::abs(x_lo[i]));
+  }
+  metrics_.max_abs_x_window =
+      std::max(metrics_.max_abs_x_window, flow_maxima_.interior(flow_, t0, h, tau_lo, x_lo, tau_end, z_.data()));
 }
 
 void Simulator::flush_segment() {
@@ -482,6 +508,7 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
     }
   z_.swap(z_next_);
   const double h = st.h;
+  const double t0 = t_hi_;
   const double tol = simultaneity(h, tau);  // at the step's start time, as the search used
   if (!event && st.to_final) {
     t_hi_ = opt_.t_final;
@@ -513,6 +540,7 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
       if (gap <= radius_at(cd.enc, c[1], cd.rest, tau) + 64.0 * kEps * cd.terms_bound) must_fire_[cd.fi] = 1;
     }
   }
+  if (t_hi_ > metrics_.window_start) note_flow_maxima(t0, h, event ? tau : 1.0);
   note_state_for_metrics();
   // z is finite (checked above); only the bound remains.
   for (Eigen::Index i = 0; i < n; ++i)
@@ -533,6 +561,10 @@ Termination Simulator::advance(double t_target, const std::function<bool()>& int
 
   while (true) {
     if (!fire_ready()) return term_;
+    if (opt_.stop_diverged && divergence_.applies() && divergence_.proves(z_.data())) {
+      term_ = Termination::Diverged;
+      return term_;
+    }
     const double remaining = (t_target - t_hi_) - t_lo_;
     if (remaining <= 0.0) {
       if (t_target >= opt_.t_final) term_ = Termination::TFinal;

@@ -94,6 +94,7 @@ TEST(Simulator, DivergenceStopsAtStateBound) {
   s.pairs[0].delta[0] = s.pairs[0].delta[1] = 50.0;  // far too slow to hold the unstable plant
   Options o = opts(1000.0);
   o.state_bound = 1e6;
+  o.stop_diverged = false;  // else DivergenceTest stops it at once
   Simulator sim(s, Eigen::VectorXd::Constant(1, 20.0), Eigen::MatrixXd::Zero(1, 2), o);
   EXPECT_EQ(sim.advance_to(1000.0), Termination::StateBound);
   EXPECT_LT(sim.time(), 20.0);
@@ -103,11 +104,109 @@ TEST(Simulator, DivergenceWithoutBoundStopsAsNonFinite) {
   // The neurons watch an output that does not see the state: x = 20 e^t overflows near t = 703.
   System s = paper_system();
   s.C(0, 0) = 0.0;
-  Simulator sim(s, Eigen::VectorXd::Constant(1, 20.0), Eigen::MatrixXd::Zero(1, 2), opts(1e6));
+  Options o = opts(1e6);
+  o.stop_diverged = false;
+  Simulator sim(s, Eigen::VectorXd::Constant(1, 20.0), Eigen::MatrixXd::Zero(1, 2), o);
   EXPECT_EQ(sim.advance_to(1e6), Termination::NonFinite);
   EXPECT_GT(sim.time(), 690.0);
   EXPECT_LT(sim.time(), 710.0);
   EXPECT_TRUE(std::isfinite(sim.state()[0]));  // the last finite state is kept
+}
+
+// x' = a x + u with one pair (alpha, mu = 0.5, delta): the kicks pull |x| back at a rate of
+// at most alpha / delta per unit of |x|, so a > alpha / delta diverges once |x| exceeds what
+// the potentials hold (alpha xi / delta summed over the neurons).
+System scalar_system(double a, double alpha, double delta) {
+  System s = paper_system();
+  s.A(0, 0) = a;
+  for (int l = 0; l < 2; ++l) {
+    s.pairs[0].alpha[l] = alpha;
+    s.pairs[0].delta[l] = delta;
+  }
+  return s;
+}
+
+TEST(Simulator, DivergedStopsARunThatCannotBePulledBack) {
+  // a = 3 against a pull-back rate of 0.05 / 0.1 = 0.5: provably diverging from the start.
+  const System s = scalar_system(3.0, 0.05, 0.1);
+  const DivergenceTest test(s);
+  EXPECT_TRUE(test.applies());
+  EXPECT_NEAR(test.growth(), 3.0, 1e-5);
+  EXPECT_NEAR(test.pull_back(), 0.5, 1e-5);
+  Simulator sim(s, Eigen::VectorXd::Constant(1, 20.0), Eigen::MatrixXd::Zero(1, 2), opts(50.0));
+  EXPECT_EQ(sim.advance_to(50.0), Termination::Diverged);
+  EXPECT_EQ(sim.jumps(), 0);
+  EXPECT_EQ(sim.time(), 0.0);
+  // Asked for, the long run is made: it spikes on (here to max_jumps) and never comes back.
+  Options o = opts(50.0);
+  o.stop_diverged = false;
+  o.max_jumps = 2000;
+  Simulator on(s, Eigen::VectorXd::Constant(1, 20.0), Eigen::MatrixXd::Zero(1, 2), o);
+  EXPECT_EQ(on.advance_to(50.0), Termination::MaxJumps);
+  EXPECT_EQ(on.jumps(), 2000);
+  EXPECT_GT(std::abs(on.state()[0]), 20.0);
+}
+
+TEST(Simulator, DivergedWaitsUntilTheStateOutgrowsThePotentials) {
+  // |x| = 0.01 below alpha xi / delta = 0.05 * 0.09 / 0.1 = 0.045: the spike the potential is
+  // about to fire could still bring x back, so no proof yet; one spike later there is one.
+  const System s = scalar_system(3.0, 0.05, 0.1);
+  Eigen::MatrixXd xi0(1, 2);
+  xi0 << 0.09, 0.0;
+  Simulator sim(s, Eigen::VectorXd::Constant(1, 0.01), xi0, opts(50.0));
+  EXPECT_EQ(sim.advance_to(50.0), Termination::Diverged);
+  EXPECT_GT(sim.time(), 0.0);
+  EXPECT_GE(sim.jumps(), 1);
+  EXPECT_LE(sim.jumps(), 3);
+}
+
+TEST(Simulator, DivergedNeverStopsARunTheKicksCanHold) {
+  // The paper's plant: a = 1 against a pull-back rate of 0.5 / 0.1 = 5. The test does not
+  // apply, the run settles with its 84 spikes; nor at a = 0.49 against 0.5.
+  EXPECT_FALSE(DivergenceTest(paper_system()).applies());
+  Simulator sim(paper_system(), Eigen::VectorXd::Constant(1, 20.0), Eigen::MatrixXd::Zero(1, 2), opts(20.0));
+  EXPECT_EQ(sim.advance_to(20.0), Termination::TFinal);
+  EXPECT_EQ(sim.jumps(), 84);
+  EXPECT_FALSE(DivergenceTest(scalar_system(0.49, 0.05, 0.1)).applies());
+  // Signals are not covered by the argument: never applied with them.
+  System noisy = scalar_system(3.0, 0.05, 0.1);
+  noisy.noise.times = Eigen::VectorXd::LinSpaced(2, 0.0, 1.0);
+  noisy.noise.values = Eigen::MatrixXd::Zero(2, 1);
+  EXPECT_FALSE(DivergenceTest(noisy).applies());
+}
+
+TEST(Simulator, WindowMaximumIsTheSupOfTheArcBetweenSteps) {
+  // A damped oscillator that never spikes: x(t) = 2 e^{-t/5} (cos t, -sin t). Over t >= 1 the
+  // largest |x_i| is |x_2| at its turning point t* = atan 5, 2 e^{-t*/5} 5 / sqrt(26), inside a
+  // step: step ends alone miss it.
+  System s;
+  s.A.resize(2, 2);
+  s.A << -0.2, 1.0, -1.0, -0.2;
+  s.B = Eigen::MatrixXd::Zero(2, 1);
+  s.B(1, 0) = 1.0;
+  s.C = Eigen::MatrixXd::Zero(1, 2);
+  s.C(0, 0) = 1.0;
+  NeuronPair p;
+  p.delta[0] = p.delta[1] = 1e300;
+  s.pairs.push_back(p);
+  Eigen::VectorXd x0(2);
+  x0 << 2.0, 0.0;
+  for (FlowMethod m : {FlowMethod::Taylor, FlowMethod::Modal}) {
+    Options o = opts(20.0);
+    o.flow = m;
+    Simulator sim(s, x0, Eigen::MatrixXd::Zero(1, 2), o, 1.0);
+    ASSERT_EQ(sim.advance_to(20.0), Termination::TFinal);
+    const long double ts = std::atan(5.0L);
+    const double sup = static_cast<double>(2.0L * std::exp(-ts / 5) * 5.0L / std::sqrt(26.0L));
+    EXPECT_NEAR(sim.metrics().max_abs_x_window, sup, 4e-15) << static_cast<int>(m);
+    EXPECT_GT(sim.steps(), 10);
+  }
+  // A window that starts inside a step counts the state at its start: past t* = 1.37, |x_2| falls
+  // from t = 1.5 to its next turning point (t* + pi, about 0.8), so the sup is |x_2(1.5)|.
+  Simulator late(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(20.0), 1.5);
+  ASSERT_EQ(late.advance_to(20.0), Termination::TFinal);
+  const double at = static_cast<double>(2.0L * std::exp(-1.5L / 5) * std::abs(std::sin(1.5L)));
+  EXPECT_NEAR(late.metrics().max_abs_x_window, at, 4e-15);
 }
 
 TEST(Simulator, InitialPotentialsAtThresholdFireAtZeroInPairOrder) {

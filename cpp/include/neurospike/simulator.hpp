@@ -2,6 +2,7 @@
 #pragma once
 
 #include "neurospike/flow.hpp"
+#include "neurospike/monitor.hpp"
 #include "neurospike/system.hpp"
 
 #include <Eigen/Dense>
@@ -21,6 +22,7 @@ enum class Termination : int {
   StateBound = 3,   // max |x_i| exceeded state_bound
   NonFinite = 4,    // the state overflowed
   Interrupted = 5,  // the caller's interrupt check asked to stop
+  Diverged = 6,     // the state provably outgrew what the kicks can pull back (DivergenceTest)
 };
 
 const char* to_string(Termination t);
@@ -31,7 +33,13 @@ struct Options {
   double state_bound = std::numeric_limits<double>::infinity();
   bool record = true;  // keep spikes and flow segments (needed to sample the arc afterwards)
   FlowMethod flow = FlowMethod::Auto;  // see flow.hpp
+  bool stop_diverged = true;  // stop with Diverged once DivergenceTest proves it
 };
+
+// The jump map (the paper's eq. (3)) on the augmented state z: neuron l (0 or 1) of pair k
+// kicks x by -alpha_1 B[:, input] or +alpha_2 B[:, input] and its potential resets. Returns
+// the kick's signed amplitude.
+double apply_jump(const System& system, double* z, Eigen::Index k, int l);
 
 // Columnar logs, appended as the arc grows; the caller may take and clear them.
 struct SpikeLog {
@@ -61,7 +69,7 @@ struct Metrics {
   double last_spike_time = std::numeric_limits<double>::quiet_NaN();
   double min_isi = std::numeric_limits<double>::infinity();  // over the whole run
   double min_isi_window = std::numeric_limits<double>::infinity();  // later spike >= window_start
-  double max_abs_x_window = 0.0;  // max |x_i| over t >= window_start (jump sides and step ends)
+  double max_abs_x_window = 0.0;  // sup |x_i| of the arc over t >= window_start (FlowMaxima)
   double max_abs_y_window = 0.0;
   double window_start = 0.0;
 };
@@ -101,7 +109,9 @@ class Simulator {
   System sys_;
   Flow flow_;
   Options opt_;
-  Eigen::VectorXd z_, z_next_;
+  DivergenceTest divergence_;
+  FlowMaxima flow_maxima_;
+  Eigen::VectorXd z_, z_next_, z_window_;
   Eigen::VectorXd z_report_;  // the state at the last target, when it fell inside a step
   bool paused_ = false;
   double t_report_ = 0.0;
@@ -155,6 +165,7 @@ class Simulator {
   void update_next_break();
   bool check_state();  // false (and termination set) if bound exceeded or not finite
   void note_state_for_metrics();
+  void note_flow_maxima(double t0, double h, double tau_end);  // inside a step, for the window
 };
 
 }  // namespace neurospike

@@ -1,0 +1,112 @@
+#include "neurospike/monitor.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+
+namespace neurospike {
+
+namespace {
+constexpr double kMargin = 1e-6;  // against rounding: see DivergenceTest
+}
+
+DivergenceTest::DivergenceTest(const System& sys) : n_(sys.nstates()) {
+  if (sys.has_signals()) return;  // a disturbance or noise is not bounded by this argument
+  const Eigen::MatrixXd S = 0.5 * (sys.A + sys.A.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S, Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success) return;
+  // The eigenvalue to rounding of ||A||, and every rate a little worse than computed.
+  growth_ = es.eigenvalues().minCoeff() - kMargin * S.cwiseAbs().rowwise().sum().maxCoeff();
+  weight_.assign(static_cast<std::size_t>(2 * sys.npairs()), 0.0);
+  for (Eigen::Index k = 0; k < sys.npairs(); ++k) {
+    const NeuronPair& p = sys.pairs[static_cast<std::size_t>(k)];
+    const double b = sys.B.col(p.input).norm(), c = sys.C.row(p.output).norm();
+    double most = 0.0;
+    for (int l = 0; l < 2; ++l) {
+      const double per_unit = p.alpha[l] / (p.delta[l] * (1.0 - kMargin));
+      weight_[static_cast<std::size_t>(2 * k + l)] = b * per_unit;
+      most = std::max(most, per_unit);
+    }
+    pull_ += b * c * most;
+  }
+  pull_ *= 1.0 + kMargin;
+  applies_ = growth_ > pull_;
+}
+
+bool DivergenceTest::proves(const double* z) const {
+  if (!applies_) return false;
+  double u2 = 0.0;
+  for (Eigen::Index i = 0; i < n_; ++i) u2 += z[i] * z[i];
+  double P = 0.0;
+  for (std::size_t q = 0; q < weight_.size(); ++q) P += weight_[q] * z[n_ + static_cast<Eigen::Index>(q)];
+  return std::sqrt(u2) * (1.0 - kMargin) > P;
+}
+
+FlowMaxima::FlowMaxima(const System& sys) : sys_(&sys), n_(sys.nstates()) {
+  d_lo_.setZero(n_);
+  d_hi_.setZero(n_);
+  x_last_.setZero(n_);
+  v_.setZero(sys.disturbance.channels());
+  slope_.setZero(sys.disturbance.channels());
+}
+
+void FlowMaxima::rate(const double* x, double t, Eigen::VectorXd& d) {
+  d.noalias() = sys_->A * Eigen::Map<const Eigen::VectorXd>(x, n_);
+  if (!sys_->disturbance.empty()) {
+    sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v_, slope_);
+    d.noalias() += sys_->E * v_;
+  }
+}
+
+double FlowMaxima::rate_i(const double* x, double t, Eigen::Index i) {
+  double d = sys_->A.row(i).dot(Eigen::Map<const Eigen::VectorXd>(x, n_));
+  if (!sys_->disturbance.empty()) {
+    sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v_, slope_);
+    d += sys_->E.row(i).dot(v_);
+  }
+  return d;
+}
+
+double FlowMaxima::interior(const Flow& flow, double t0, double h, double tau_lo, const double* x_lo,
+                            double tau_hi, const double* x_hi) {
+  const double t_lo = t0 + h * tau_lo, t_hi = t0 + h * tau_hi;
+  // The end of the last step is this one's start unless a jump moved the state in between.
+  if (t_lo == t_last_ && std::equal(x_lo, x_lo + n_, x_last_.data()))
+    d_lo_.swap(d_hi_);
+  else
+    rate(x_lo, t_lo, d_lo_);
+  rate(x_hi, t_hi, d_hi_);
+  std::copy(x_hi, x_hi + n_, x_last_.data());
+  t_last_ = t_hi;
+  double best = 0.0;
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    if (!((d_lo_[i] > 0 && d_hi_[i] < 0) || (d_lo_[i] < 0 && d_hi_[i] > 0))) continue;
+    // x_i turns inside: the Illinois method on x_i', every iterate an exact value of the arc.
+    if (z_.size() != flow.dim()) z_.resize(flow.dim());
+    double a = tau_lo, b = tau_hi, fa = d_lo_[i], fb = d_hi_[i];
+    int side = 0;
+    for (int it = 0; it < 100 && b - a > 1e-9 * (tau_hi - tau_lo); ++it) {
+      double c = (a * fb - b * fa) / (fb - fa);
+      if (!(c > a && c < b)) c = 0.5 * (a + b);
+      flow.evaluate(c, z_.data());
+      best = std::max(best, std::abs(z_[i]));
+      const double fc = rate_i(z_.data(), t0 + h * c, i);
+      if (fc == 0.0) break;
+      if ((fc > 0) == (fa > 0)) {
+        a = c;
+        fa = fc;
+        if (side == -1) fb *= 0.5;
+        side = -1;
+      } else {
+        b = c;
+        fb = fc;
+        if (side == 1) fa *= 0.5;
+        side = 1;
+      }
+    }
+  }
+  return best;
+}
+
+}  // namespace neurospike
