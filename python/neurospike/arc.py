@@ -7,6 +7,11 @@
 * :func:`ultimate_bound` -- max ``|x_i|`` over a window.
 * :func:`regime` -- whether the run settles, diverges or chatters (so that a diverging run is
   never reported with an "ultimate bound" as if it had settled).
+* :class:`Figures` and :func:`figures` -- the record of a run's headline figures, built from
+  the functions above: what ``SimulationResult.summary``, the CLI, ``theory.empirical`` and a
+  sweep's table show, under the same names with the same values. "No data" (no spike, no
+  interval, an empty window) is NaN everywhere, never inf; :func:`no_data` turns the
+  engine's inf into it.
 
 Everything that shows these figures (``SimulationResult.summary``, the CLI, the figures,
 Theorem 1's checks) calls these functions, so that one name never has two values.
@@ -24,7 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 __all__ = ["HybridArc", "Run", "jump_sides", "hybrid_arc", "steady_window", "inter_spike_times", "ultimate_bound",
-           "bound_is_exact", "BOUND_SAMPLES", "Regime", "regime"]
+           "bound_is_exact", "BOUND_SAMPLES", "Regime", "regime", "Figures", "figures", "no_data", "window_bound"]
 
 # Exact samples of the flow per window, for plants where |x| need not be monotone on a flow.
 BOUND_SAMPLES = 2001
@@ -155,7 +160,9 @@ def ultimate_bound(run: Run, window: tuple[float, float]) -> np.ndarray:
     The maximum is taken over the hybrid arc's points in the window (the start, both sides of
     every jump, the end) and, where ``|x|`` need not be monotone on a flow
     (:func:`bound_is_exact` is False), over :data:`BOUND_SAMPLES` exact samples spread evenly
-    over the window.
+    over the window and the turning points of each state between them (where ``x_i'``
+    changes sign), located on the exact arc: the sup over the window to rounding, for flows
+    that turn at most once between two samples.
 
     A run without an event log has only the engine's running maximum (jump sides and the
     ends of its steps), over ``t >= metrics["window_start"]``: that window, and no other,
@@ -174,9 +181,53 @@ def ultimate_bound(run: Run, window: tuple[float, float]) -> np.ndarray:
     inside = (time >= t0) & (time <= t1)
     bound = np.abs(states[:, inside]).max(axis=1, initial=0.0)
     if not bound_is_exact(run) and t1 > t0:
-        sampled = run.sample(np.linspace(t0, t1, BOUND_SAMPLES)).states
+        grid = np.linspace(t0, t1, BOUND_SAMPLES)
+        sampled = run.sample(grid).states
         bound = np.maximum(bound, np.abs(sampled).max(axis=1))
+        bound = np.maximum(bound, _turning_points(run, grid, sampled))
     return bound
+
+
+# Bisections of a turning point: its bracket shrinks to 2^-40 of the sampling step, so that the
+# value there is the maximum to rounding (the error is quadratic in the distance to it).
+_TURNING_STEPS = 40
+
+
+def _rates(run: Run, t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """x' = A x + E v(t) at the times ``t`` (n, T)."""
+    d = run.plant.A @ x
+    v = getattr(run, "disturbance", None)
+    if v is not None:
+        E = getattr(run, "disturbance_matrix", None)
+        d = d + (run.plant.B if E is None else E) @ np.asarray(v(t)).T
+    return d
+
+
+def _turning_points(run: Run, grid: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """The largest ``|x_i|`` at the turning points of each state between consecutive samples
+    (where ``x_i'`` changes sign with no jump between them), located by bisection on the exact
+    arc: the same figure the engine keeps for its window (``FlowMaxima``), from the record."""
+    n = states.shape[0]
+    best = np.zeros(n)
+    if grid.size < 2:
+        return best
+    d = _rates(run, grid, states)
+    spikes = np.asarray(run.spikes.time, dtype=float)
+    # no jump in (grid[k], grid[k + 1]]: the flow between the two samples is one flow
+    jumps_between = np.searchsorted(spikes, grid[1:], side="right") - np.searchsorted(spikes, grid[:-1], side="right")
+    for i in range(n):
+        k = np.flatnonzero((np.sign(d[i, :-1]) * np.sign(d[i, 1:]) < 0) & (jumps_between == 0))
+        if not k.size:
+            continue
+        lo, hi, s_lo = grid[k].copy(), grid[k + 1].copy(), np.sign(d[i, k])
+        for _ in range(_TURNING_STEPS):
+            mid = 0.5 * (lo + hi)
+            x = run.sample(mid).states
+            best[i] = max(best[i], float(np.abs(x[i]).max()))
+            same = np.sign(_rates(run, mid, x)[i]) == s_lo
+            lo = np.where(same, mid, lo)
+            hi = np.where(same, hi, mid)
+    return best
 
 
 @dataclass(frozen=True)
@@ -186,7 +237,8 @@ class Regime:
     Attributes
     ----------
     diverging : bool
-        The state grew out of bounds (``STATE_BOUND`` or ``NON_FINITE``), or its envelope rose
+        The state grew out of bounds (``STATE_BOUND``, ``NON_FINITE``) or provably would
+        (``DIVERGED``), or its envelope rose
         over each of the last three quarters of the run.
     chattering : bool
         Spikes come ever faster: inter-spike times in the last quarter at least 1000 times
@@ -218,14 +270,14 @@ def regime(run: Run) -> Regime:
     """Classify the end of a run as settled, diverging or chattering.
 
     The run is cut into four quarters of ``[0, t_end]``. It is *diverging* when the engine
-    stopped it for its size (``STATE_BOUND``, ``NON_FINITE``) or when ``max |x|_inf`` over each
+    stopped it for its size (``STATE_BOUND``, ``NON_FINITE``, ``DIVERGED``) or when ``max |x|_inf`` over each
     of the last three quarters exceeds the previous one's by :data:`GROWTH`; it is *chattering*
     when its spikes come ever faster (the last quarter's shortest inter-spike time 1000 times
     below the second quarter's, or below ``1e-9 t_end``). Uses the event log when there is
     one; a run without it is judged on its termination alone.
     """
     name = getattr(run.termination, "name", str(run.termination))
-    if name in ("STATE_BOUND", "NON_FINITE"):
+    if name in ("STATE_BOUND", "NON_FINITE", "DIVERGED"):
         return Regime(True, False, f"stopped by {name.lower()} at t = {run.t_end:.6g}")
     t_end = float(run.t_end)
     if not getattr(run, "recorded", True) or not t_end > 0:
@@ -242,3 +294,116 @@ def regime(run: Run) -> Regime:
         parts.append(f"shortest inter-spike time in the last quarter {late.min():.3g}"
                      + (f" (second quarter {mid.min():.3g})" if mid.size else ""))
     return Regime(diverging, chattering, "; ".join(parts))
+
+
+def no_data(value: Any) -> Any:
+    """The engine's inf of "no interval yet" (a minimum over nothing) as NaN, the one "no
+    data" value of every figure; works on floats and arrays."""
+    if isinstance(value, np.ndarray):
+        return np.where(np.isinf(value), np.nan, value)
+    return math.nan if math.isinf(value) else value
+
+
+def window_bound(max_abs_x_window: Any, final_abs: Any, t_end: Any, window_start: Any) -> Any:
+    """The ultimate bound of the engine's window ``[window_start, t_end]`` from its running
+    figures (floats or arrays of rows): the engine's sup of ``|x_i|`` over the window
+    (``Metrics.max_abs_x_window``: jump sides, step ends and the turning points between them),
+    with the state at ``t_end`` (a run paused inside a step has not reached that step's end
+    yet); NaN where the run stopped before its window."""
+    with np.errstate(invalid="ignore"):
+        bound = np.where(np.asarray(t_end) >= np.asarray(window_start),
+                         np.fmax(max_abs_x_window, final_abs), np.nan)
+    return float(bound) if bound.ndim == 0 else bound
+
+
+@dataclass(frozen=True)
+class Figures:
+    """A run's headline figures: one name, one value, wherever they are shown.
+
+    ``SimulationResult.summary`` (as a dict), ``neurospike run`` (its table and ``--json``),
+    :func:`neurospike.theory.empirical` and the columns of a sweep's table of the same names
+    are built from this record. NaN means "no data" (never inf).
+
+    Attributes
+    ----------
+    spikes : int
+    termination : str
+        The :class:`~neurospike.Termination` name ("T_FINAL", "DIVERGED", ...).
+    t_end : float
+    window_start, window_end : float
+        The steady-state window (:func:`steady_window`); ``window_end`` is at most ``t_end``.
+    spikes_window : int or None
+        Spikes in the window (None without an event log: the engine does not count them).
+    ultimate_bound : float
+        ``sup |x_i|`` of the exact arc over the window, maximised over the states
+        (:func:`ultimate_bound`); NaN for an empty window. Only the largest state seen in it,
+        not a bound the run settles in, unless ``regime`` is "settled".
+    min_isi, min_isi_window : float
+        Smallest inter-spike time over the run, and over the intervals whose later spike is in
+        the window (NaN without such an interval).
+    first_spike : float
+        Time of the first spike (NaN without one, or without an event log).
+    max_state : float
+        ``sup |x_i|`` over the whole run (NaN without an event log).
+    regime : str
+        "settled", "diverging", "chattering" or "diverging and chattering" (:func:`regime`).
+    diverging, chattering : bool
+    """
+
+    spikes: int
+    termination: str
+    t_end: float
+    window_start: float
+    window_end: float
+    spikes_window: int | None
+    ultimate_bound: float
+    min_isi: float
+    min_isi_window: float
+    first_spike: float
+    max_state: float
+    regime: str
+    diverging: bool
+    chattering: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields as a dict, in order."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def figures(run: Run, window_start: float | None = None, window_end: float | None = None) -> Figures:
+    """The :class:`Figures` of a run over ``[window_start, window_end]`` (default: the window of
+    its metrics, :func:`steady_window`).
+
+    Over the metrics' window every figure is the engine's own (the one a sweep's table shows
+    for the same run); over another window, which needs the event log, they are computed from
+    the arc by the functions of this module.
+    """
+    window = steady_window(run, window_start, window_end)
+    t0, t1 = window
+    m = run.metrics
+    t_end = float(run.t_end)
+    engine_window = t0 == float(m["window_start"]) and t1 == t_end
+    final_abs = float(np.max(np.abs(run.final_state), initial=0.0))
+    reg = regime(run)
+    kind = "settled" if reg.settled else str(reg).split(":")[0]
+    name = getattr(run.termination, "name", str(run.termination))
+    recorded = getattr(run, "recorded", True)
+    if engine_window:
+        ub = window_bound(float(m["max_abs_x_window"]), final_abs, t_end, t0)
+    else:
+        ub = float(ultimate_bound(run, window).max())
+    if not recorded:
+        return Figures(spikes=int(m["spikes"]), termination=name, t_end=t_end, window_start=t0, window_end=t1,
+                       spikes_window=None, ultimate_bound=ub,
+                       min_isi=no_data(float(m["min_isi"])), min_isi_window=no_data(float(m["min_isi_window"])),
+                       first_spike=math.nan, max_state=math.nan, regime=kind, diverging=reg.diverging,
+                       chattering=reg.chattering)
+    t = np.asarray(run.spikes.time, dtype=float)
+    isi, isi_window = inter_spike_times(t, window)
+    return Figures(spikes=int(t.size), termination=name, t_end=t_end, window_start=t0, window_end=t1,
+                   spikes_window=int(np.sum((t >= t0) & (t <= t1))), ultimate_bound=ub,
+                   min_isi=float(isi.min()) if isi.size else math.nan,
+                   min_isi_window=float(isi_window.min()) if isi_window.size else math.nan,
+                   first_spike=float(t[0]) if t.size else math.nan,
+                   max_state=float(ultimate_bound(run, (0.0, t_end)).max()), regime=kind,
+                   diverging=reg.diverging, chattering=reg.chattering)

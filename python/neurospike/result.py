@@ -8,8 +8,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .arc import HybridArc, Regime, hybrid_arc, inter_spike_times, regime, steady_window, ultimate_bound
-from .engine import FlowRecord, Metrics, SpikeLog, Termination
+from .arc import HybridArc, Regime, figures, hybrid_arc, regime
+from .engine import FlowRecord, Metrics, SpikeLog, System, Termination
 
 __all__ = ["SpikeTrain", "TimeResponse", "HybridArc", "SimulationResult"]
 
@@ -42,10 +42,10 @@ class SpikeTrain:
     runs pay only for what they read.
     """
 
-    def __init__(self, log: SpikeLog, B: np.ndarray, alpha: np.ndarray, inputs: np.ndarray) -> None:
+    def __init__(self, log: SpikeLog, system: System, alpha: np.ndarray) -> None:
         # The engine's arrays are already read-only with int64 indices.
         self.time, self.pair, self.neuron, self.jump = log.time, log.pair, log.neuron, log.jump
-        self._log, self._B, self._alpha, self._inputs = log, B, alpha, inputs
+        self._log, self._system, self._alpha = log, system, alpha
         self._cache: dict[str, np.ndarray] = {}
 
     def __len__(self) -> int:
@@ -74,10 +74,16 @@ class SpikeTrain:
     def state_before(self) -> np.ndarray:
         return self._get("xb", self._log.state_before)
 
+    def _after(self) -> None:
+        # The jump map (the paper's eq. (3)) is the engine's, applied to the logged states.
+        xa, pa = self._log.after(self._system)
+        self._cache["xa"], self._cache["pa"] = _ro(xa), _ro(pa)
+
     @property
     def state_after(self) -> np.ndarray:
-        # The jump map on x (the paper's eq. (3)): the firing neuron kicks x along its pair's input.
-        return self._get("xa", lambda: self.state_before + self._B[:, self._inputs[self.pair]].T * self.input[:, None])
+        if "xa" not in self._cache:
+            self._after()
+        return self._cache["xa"]
 
     @property
     def potentials_before(self) -> np.ndarray:
@@ -85,11 +91,9 @@ class SpikeTrain:
 
     @property
     def potentials_after(self) -> np.ndarray:
-        def make() -> np.ndarray:  # ... and on xi: the firing neuron resets
-            p = self.potentials_before.copy()
-            p[np.arange(len(self)), self.pair, self.neuron - 1] = 0.0
-            return p
-        return self._get("pa", make)
+        if "pa" not in self._cache:
+            self._after()
+        return self._cache["pa"]
 
     def inter_spike_times(self) -> np.ndarray:
         """Differences of consecutive spike times, shape (N - 1,)."""
@@ -142,7 +146,7 @@ class SimulationResult:
     spikes : SpikeTrain
     termination : Termination
         Why the run stopped (``T_FINAL``, ``MAX_JUMPS``, ``STATE_BOUND``, ``NON_FINITE``,
-        ``INTERRUPTED``).
+        ``INTERRUPTED``, ``DIVERGED``).
     t_final : float
         The requested horizon.
     t_end : float
@@ -150,12 +154,11 @@ class SimulationResult:
     initial_state, final_state : ndarray, shape (n,)
     initial_potentials, final_potentials : ndarray, shape (K, 2)
     metrics : neurospike_cpp.Metrics
-        Summaries computed by the engine, read as a mapping or by attribute: spikes, min_isi,
-        min_isi_window, max_abs_x_window, max_abs_y_window (over t >= window_start; maxima at
-        jump sides and step ends), last_spike_time, window_start. ``max_abs_x_window`` is the
-        engine's running maximum at those points only, a lower bound of
-        ``summary()["ultimate_bound"]`` (which also takes the maxima along the flows): two names
-        because the two numbers can differ.
+        Summaries computed by the engine while it ran, read as a mapping or by attribute:
+        spikes, min_isi, min_isi_window, max_abs_x_window (the sup of ``|x_i|`` over
+        ``t >= window_start``: jump sides, step ends and the turning points between them),
+        max_abs_y_window (jump sides and step ends), last_spike_time, window_start. The figures
+        to show are :meth:`summary`'s (:func:`neurospike.arc.figures`), built from these.
     disturbance, noise : PiecewiseLinear or None
     disturbance_matrix : ndarray or None
     flow_record : FlowRecord or None
@@ -260,27 +263,15 @@ class SimulationResult:
     def summary(self, window_start: float | None = None) -> dict:
         """Headline figures: spikes, termination, ultimate bound and minimum inter-spike times.
 
-        The window is ``[window_start, t_end]`` (default: the window of the run's metrics);
-        ``ultimate_bound`` is :func:`neurospike.arc.ultimate_bound` over it, maximised over the
-        states. ``regime`` says whether the run settled (:func:`neurospike.arc.regime`); for a
-        diverging or chattering run the "ultimate bound" is only the largest state seen in the
-        window, not a bound it settles in.
+        :func:`neurospike.arc.figures` as a dict (the record ``neurospike run``,
+        ``theory.empirical`` and a sweep's table share, one value per name). The window is
+        ``[window_start, t_end]`` (default: the window of the run's metrics);
+        ``ultimate_bound`` is the sup of ``|x_i|`` over it. ``regime`` says whether the run
+        settled (:func:`neurospike.arc.regime`); for a diverging or chattering run the
+        "ultimate bound" is only the largest state seen in the window, not a bound it settles
+        in. NaN means "no data".
         """
-        window = steady_window(self, window_start)
-        isi, isi_window = inter_spike_times(self.spikes.time, window)
-        reg = self.regime
-        return {
-            "spikes": len(self.spikes),
-            "termination": self.termination.name.lower(),
-            "t_end": self.t_end,
-            "window_start": window[0],
-            "min_isi": float(isi.min()) if isi.size else float("nan"),
-            "min_isi_window": float(isi_window.min()) if isi_window.size else float("nan"),
-            "ultimate_bound": float(ultimate_bound(self, window).max()),
-            "regime": "settled" if reg.settled else str(reg).split(":")[0],
-            "diverging": reg.diverging,
-            "chattering": reg.chattering,
-        }
+        return figures(self, window_start).as_dict()
 
     @property
     def regime(self) -> Regime:

@@ -39,7 +39,12 @@ def test_round_trip_is_exact(tmp_path, name):
     assert back.termination == res.termination and back.t_end == res.t_end and back.t_final == res.t_final
     assert dict(back.metrics) == dict(res.metrics)
     assert back.pairs == res.pairs
-    assert back.summary() == res.summary() if res.recorded else True
+    # every figure, the metrics-only run's too (from the engine's metrics); NaN is "no data"
+    a_sum, b_sum = back.summary(), res.summary()
+    assert a_sum.keys() == b_sum.keys()
+    for k in a_sum:
+        assert a_sum[k] == b_sum[k] or (a_sum[k] != a_sum[k] and b_sum[k] != b_sum[k]), k
+    assert b_sum["spikes"] == int(res.metrics["spikes"]) > 0
     if res.recorded:
         t = np.linspace(0.0, res.t_end, 301)
         a, b = res.sample(t), back.sample(t)

@@ -9,6 +9,7 @@ import pandas as pd
 
 from ..theory import formulas as _typed_formulas
 from ..theory.records import REL_TOL
+from ..arc import no_data, window_bound
 from ..engine import Termination
 from .base import NEURON_KEYS, SweepBase
 
@@ -102,14 +103,17 @@ def assemble(b, names, cols, index, res, outcomes, bounds, theory_cols):
     term_str = table[np.where(failed | (term < 0) | (term > max(codes)), -1, term)]
     t_end = cat("t_end")
     window = res["window"]
-    ub = cat("max_abs_x_window")
+    final = np.concatenate([o["final_state"] for o in outcomes], axis=0)
+    # The figures of neurospike.arc.figures, from the engine's running ones: the same values as
+    # summary() of the same run, NaN for "no data".
+    with np.errstate(invalid="ignore"):
+        final_abs = np.max(np.abs(final), axis=1, initial=0.0)
+    ub = window_bound(cat("max_abs_x_window"), final_abs, t_end, window)
     uy = cat("max_abs_y_window")
-    mw = cat("min_isi_window")
+    mw = no_data(cat("min_isi_window"))
     before_window = ~(t_end >= window)  # the run stopped before its window: no steady-state figures
-    ub[before_window] = np.nan
     uy[before_window] = np.nan
     mw[before_window] = np.nan
-    final = np.concatenate([o["final_state"] for o in outcomes], axis=0)
     data: dict[str, Any] = {nm: cols[nm] for nm in names}
     spikes = pd.array(cat("spikes"), dtype="Int64")
     steps = pd.array(cat("steps"), dtype="Int64")
@@ -120,7 +124,7 @@ def assemble(b, names, cols, index, res, outcomes, bounds, theory_cols):
     data["termination"] = term_str
     data["t_end"] = t_end
     data["last_spike_time"] = cat("last_spike_time")
-    data["min_isi"] = cat("min_isi")
+    data["min_isi"] = no_data(cat("min_isi"))
     data["min_isi_window"] = mw
     data["ultimate_bound"] = ub
     data["max_abs_y_window"] = uy
@@ -131,7 +135,7 @@ def assemble(b, names, cols, index, res, outcomes, bounds, theory_cols):
     colmax = np.max(np.abs(Bm[:, :, inputs]), axis=1)  # (rows or 1, K): largest entry of each kicked column
     kick = np.max(colmax[:, :, None] * res["neuron"]["alpha"], axis=(1, 2))
     scale = np.maximum(np.max(np.abs(res["x0"]), axis=1), kick)
-    stopped_bad = np.isin(term_str, ("STATE_BOUND", "NON_FINITE"))
+    stopped_bad = np.isin(term_str, ("STATE_BOUND", "NON_FINITE", "DIVERGED"))
     x0max = np.max(np.abs(res["x0"]), axis=1)
     with np.errstate(invalid="ignore"):
         fin = np.max(np.abs(final), axis=1)

@@ -287,13 +287,13 @@ class Empirical:
         Maximum of ``|x|`` over ``t >= steady_from``.
     steady_from : float
         Start of the "steady state" window.
-    min_inter_spike : float
-        Smallest gap between consecutive spikes (inf if fewer than 2 spikes).
+    min_isi : float
+        Smallest gap between consecutive spikes (NaN if fewer than 2 spikes).
         The time from ``t = 0`` to the first spike is not an inter-spike time.
-    min_inter_spike_steady : float
-        Same, restricted to spikes at ``t >= steady_from``.
+    min_isi_window : float
+        Same, restricted to gaps whose later spike is at ``t >= steady_from``.
     first_spike : float
-        Time of the first spike (inf if none).
+        Time of the first spike (NaN if none).
     n_spikes : int
         Number of spikes.
     t_end : float
@@ -308,8 +308,8 @@ class Empirical:
     max_state: float
     ultimate_bound: float
     steady_from: float
-    min_inter_spike: float
-    min_inter_spike_steady: float
+    min_isi: float
+    min_isi_window: float
     first_spike: float
     n_spikes: int
     t_end: float
@@ -453,7 +453,7 @@ def render_guarantee(g: "Guarantee", emp: "Empirical | None" = None) -> str:
             "min inter-spike time",
             fmt_value(g.tau),
             (
-                f"{fmt_value(emp.min_inter_spike)} (steady {fmt_value(emp.min_inter_spike_steady)})"
+                f"{fmt_value(emp.min_isi)} (steady {fmt_value(emp.min_isi_window)})"
                 if emp
                 else ""
             ),

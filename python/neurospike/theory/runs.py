@@ -7,7 +7,7 @@ from typing import Any, Optional, Tuple
 
 import numpy as np
 
-from ..arc import bound_is_exact, inter_spike_times, jump_sides, ultimate_bound
+from ..arc import bound_is_exact, figures, jump_sides
 from ..errors import NotApplicableError
 from ..validation import finite_real
 from .analog import BoundCheck, PracticalBound
@@ -252,55 +252,30 @@ def empirical(result: Any, *, steady_from: Optional[float] = None) -> Empirical:
     ----------
     result : ns.SimulationResult
     steady_from : float, optional
-        Start of the steady-state window.  Defaults to ``t_end / 2``.
+        Start of the steady-state window.  Defaults to the window of the run's metrics
+        (``window_start``, itself ``t_final / 2`` unless set), as everywhere else.
 
     Returns
     -------
     Empirical
-        For a scalar plant without disturbance the maxima are exact.
-        ``|x|`` is monotone between jumps, so only the start, both sides of
-        every jump, and the end point need checking.  Otherwise the max-norm
-        is taken over these event points plus a uniform sample of 2001
-        points from ``result.sample`` over the window, and ``exact`` is False
-        (:func:`neurospike.arc.ultimate_bound`).  A run
-        without an event log (``record_events=False``) is summarised from the
-        engine's ``result.metrics``.  Its window is the engine's
-        ``window_start``, and ``max_state`` and ``first_spike`` are NaN.
+        The figures of :func:`neurospike.arc.figures` over ``[steady_from, t_end]`` (the record
+        ``summary()``, the CLI and a sweep's table share: one value per name, NaN for "no
+        data"). A run without an event log (``record_events=False``) has only the engine's
+        window; its ``max_state`` and ``first_spike`` are NaN.  ``exact`` is True where
+        ``|x|`` is monotone on every flow (a scalar plant without disturbance).
     """
-    if getattr(result, "recorded", True) is False:
-        m = result.metrics
-        x_init = np.asarray(result.initial_state, dtype=float).reshape(-1)
-
-        def num(key: str) -> float:
-            v = m.get(key, math.nan)
-            return math.nan if v is None else float(v)
-
-        return Empirical(
-            x0=float(np.max(np.abs(x_init))),
-            max_state=math.nan,
-            ultimate_bound=num("max_abs_x_window"),
-            steady_from=num("window_start"),
-            min_inter_spike=num("min_isi"),
-            min_inter_spike_steady=num("min_isi_window"),
-            first_spike=math.nan,
-            n_spikes=int(m.get("spikes", 0)),
-            t_end=float(result.t_end),
-            exact=bound_is_exact(result),
-        )
-    times = np.asarray(result.spikes.time, dtype=float).reshape(-1)
+    t0 = None if steady_from is None else finite_real(steady_from, "steady_from")
+    fig = figures(result, t0)
     x_init = np.asarray(result.initial_state, dtype=float).reshape(-1)
-    t_end = float(result.t_end)
-    t_ss = t_end / 2.0 if steady_from is None else finite_real(steady_from, "steady_from")
-    gaps, ss_gaps = inter_spike_times(times, (t_ss, t_end))
     return Empirical(
         x0=float(np.max(np.abs(x_init))),
-        max_state=float(ultimate_bound(result, (0.0, t_end)).max()),
-        ultimate_bound=float(ultimate_bound(result, (t_ss, t_end)).max()),
-        steady_from=t_ss,
-        min_inter_spike=float(np.min(gaps)) if gaps.size else math.inf,
-        min_inter_spike_steady=float(np.min(ss_gaps)) if ss_gaps.size else math.inf,
-        first_spike=float(times[0]) if times.size else math.inf,
-        n_spikes=int(times.size),
-        t_end=t_end,
+        max_state=fig.max_state,
+        ultimate_bound=fig.ultimate_bound,
+        steady_from=fig.window_start,
+        min_isi=fig.min_isi,
+        min_isi_window=fig.min_isi_window,
+        first_spike=fig.first_spike,
+        n_spikes=fig.spikes,
+        t_end=fig.t_end,
         exact=bound_is_exact(result),
     )
