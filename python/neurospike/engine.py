@@ -78,6 +78,13 @@ class SpikeLog:
         n, K = self._n, self._K
         return np.array(self._z[:, n:n + 2 * K]).reshape(len(self), K, 2)
 
+    def after(self, system: System) -> tuple[np.ndarray, np.ndarray]:
+        """(x(t_j, j) (N, n), potentials just after each jump (N, K, 2)): the engine's own jump
+        map (``neurospike_cpp.apply_jumps``) applied to the states logged before each jump."""
+        n, K = self._n, self._K
+        z = _cpp.apply_jumps(system, self._z, self.pair, self.neuron)
+        return z[:, :n], z[:, n:n + 2 * K].reshape(len(self), K, 2)
+
     def __getstate__(self) -> tuple:
         return (self.time, self.pair, self.neuron, self.jump, self._z, self._n, self._K)
 
@@ -185,14 +192,14 @@ def flow_method(name: Any) -> str:
 
 
 def run(system: System, initial_state: np.ndarray, initial_potentials: np.ndarray, t_final: float, max_jumps: int,
-        state_bound: float, record: bool, window_start: float, flow: str = "auto"
+        state_bound: float, record: bool, window_start: float, flow: str = "auto", stop_diverged: bool = True
         ) -> tuple[Termination, float, np.ndarray, np.ndarray, Metrics, SpikeLog, FlowRecord | None]:
     """A whole run in one engine call: (termination, t_end, state, potentials, metrics, spikes,
     flow record or None without ``record``)."""
     # Positional: keyword matching costs a microsecond here.
     code, t_end, state, potentials, metrics, sp, seg = _cpp.run(system, initial_state, initial_potentials, t_final,
                                                                  max_jumps, state_bound, record, window_start,
-                                                                 _FLOW_METHODS[flow])
+                                                                 _FLOW_METHODS[flow], stop_diverged)
     spikes = SpikeLog(sp[0], sp[1], sp[2], sp[3], sp[4], system.nstates, system.npairs)
     return (_TERMINATIONS[code], t_end, state, potentials, metrics, spikes,
             None if seg is None else FlowRecord(system, *seg))
@@ -203,11 +210,11 @@ class Stepper:
 
     def __init__(self, system: System, initial_state: np.ndarray, initial_potentials: np.ndarray, *,
                  t_final: float, max_jumps: int, state_bound: float, record: bool, window_start: float,
-                 flow: str = "auto") -> None:
+                 flow: str = "auto", stop_diverged: bool = True) -> None:
         self.system = system
         self._sim = _cpp.Simulator(system, initial_state, initial_potentials, t_final=t_final, max_jumps=max_jumps,
                                    state_bound=state_bound, record=record, window_start=window_start,
-                                   flow=_FLOW_METHODS[flow])
+                                   flow=_FLOW_METHODS[flow], stop_diverged=stop_diverged)
         self._n, self._K = system.nstates, system.npairs
 
     def advance_to(self, t: float) -> Termination:

@@ -7,8 +7,10 @@ pattern).
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = ["InputFileError", "ScenarioError", "SweepFileError", "NotApplicableError", "InfeasibleDesignError",
-           "CliError"]
+           "CliError", "keyboard_interrupt"]
 
 
 class InputFileError(ValueError):
@@ -39,3 +41,25 @@ class InfeasibleDesignError(ValueError):
 
 class CliError(ValueError):
     """A user-facing error of the command line: printed as one line, exit status 2."""
+
+
+
+def keyboard_interrupt(result: Any, message: str = "interrupted") -> KeyboardInterrupt:
+    """The :class:`KeyboardInterrupt` that Ctrl-C raises from a run or a sweep, with what was
+    computed before it on ``result``.
+
+    A plain :class:`KeyboardInterrupt`, not a subclass: Python ends a script that does not catch
+    it as killed by SIGINT (exit status 130 in a shell, so a shell loop stops too) only for
+    that exact type. Catch it to keep the partial result::
+
+        try:
+            res = ns.simulate(plant, pair, t_final=1e6, initial_state=[1.0])
+        except KeyboardInterrupt as stop:
+            res = stop.result     # termination INTERRUPTED, every spike up to the stop
+
+    ``result`` is the :class:`~neurospike.SimulationResult` of :func:`~neurospike.simulate`,
+    or the table (or :class:`~neurospike.sweep.SweepOutput`) of the rows a sweep finished.
+    """
+    stop = KeyboardInterrupt(message)
+    stop.result = result  # type: ignore[attr-defined]
+    return stop

@@ -11,12 +11,14 @@ import numpy as np
 
 from . import engine
 from .engine import FlowRecord, SpikeLog, Termination
+from .errors import keyboard_interrupt
 from .neurons import NeuronPair
 from .plant import Plant, as_plant
 from .progress import progress_bar
 from .result import SimulationResult, SpikeTrain
 from .signals import PiecewiseLinear
-from .validation import finite_real, non_negative_int, positive_int, positive_real, real_vector
+from .validation import (finite_real, non_negative_int, positive_bound, positive_int, positive_real, potential_array,
+                         real_vector, rows_matrix)
 from .viz.rerun import RerunStreamer
 
 __all__ = ["Simulator", "simulate", "check_model"]
@@ -55,19 +57,8 @@ def check_model(plant: Plant, pairs: Sequence[NeuronPair], disturbance: Any, dis
     if disturbance is not None:
         if not isinstance(disturbance, PiecewiseLinear):
             raise ValueError(f"disturbance must be a neurospike.PiecewiseLinear, got {type(disturbance).__name__}")
-        if disturbance_matrix is None:
-            E = plant.B
-        else:
-            try:
-                E = np.array(disturbance_matrix, dtype=float)
-            except (TypeError, ValueError):
-                raise ValueError("disturbance_matrix must be a real matrix") from None
-            if E.ndim == 1 and plant.nstates == E.size:
-                E = E.reshape(-1, 1)
-            if E.ndim != 2 or E.shape[0] != plant.nstates:
-                raise ValueError(f"disturbance_matrix must have {plant.nstates} rows, got shape {E.shape}")
-            if not np.all(np.isfinite(E)):
-                raise ValueError("disturbance_matrix must be finite")
+        E = plant.B if disturbance_matrix is None else rows_matrix(disturbance_matrix, plant.nstates,
+                                                                    "disturbance_matrix")
         if E.shape[1] != disturbance.channels:
             raise ValueError(f"disturbance has {disturbance.channels} channel(s) but the disturbance matrix has "
                              f"{E.shape[1]} column(s)")
@@ -115,7 +106,7 @@ class _Run:
     """The validated arguments of one run, shared by :class:`Simulator` and :func:`simulate`."""
 
     __slots__ = ("plant", "pairs", "t_final", "x0", "xi0", "max_jumps", "state_bound", "window_start",
-                 "disturbance", "noise", "E", "record", "flow", "system", "alpha", "inputs")
+                 "disturbance", "noise", "E", "record", "flow", "stop_diverged", "system", "alpha", "inputs")
     plant: Plant
     pairs: tuple[NeuronPair, ...]
     t_final: float
@@ -129,17 +120,18 @@ class _Run:
     E: np.ndarray | None
     record: bool
     flow: str
+    stop_diverged: bool
     system: engine.System
     alpha: np.ndarray
     inputs: np.ndarray
 
     def spikes(self, log: SpikeLog) -> SpikeTrain:
-        return SpikeTrain(log, self.plant.B, self.alpha, self.inputs)
+        return SpikeTrain(log, self.system, self.alpha)
 
     def result(self, termination: Termination, t_end: float, state: np.ndarray, potentials: np.ndarray,
                metrics: engine.Metrics, log: SpikeLog, flows: FlowRecord | None) -> SimulationResult:
         return SimulationResult.from_fields({
-            "plant": self.plant, "pairs": self.pairs, "spikes": SpikeTrain(log, self.plant.B, self.alpha, self.inputs),
+            "plant": self.plant, "pairs": self.pairs, "spikes": SpikeTrain(log, self.system, self.alpha),
             "termination": termination,
             "t_final": self.t_final, "t_end": t_end, "initial_state": self.x0, "final_state": state,
             "initial_potentials": self.xi0, "final_potentials": potentials, "metrics": metrics,
@@ -147,40 +139,17 @@ class _Run:
             "flow_record": flows})
 
 
-def _initial_potentials(value: Any, K: int) -> np.ndarray:
-    if value is None:
-        return np.zeros((K, 2))
-    try:
-        xi0 = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("initial_potentials must be a real (K, 2) array") from None
-    if xi0.shape == (2,) and K == 1:
-        xi0 = xi0.reshape(1, 2)
-    if xi0.shape != (K, 2):
-        raise ValueError(f"initial_potentials must have shape ({K}, 2), got {xi0.shape}")
-    if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
-        raise ValueError("initial_potentials must be finite and >= 0")
-    return xi0
-
-
 def _validate(plant: Any, pairs: Any, t_final: Any, initial_state: Any, initial_potentials: Any, max_jumps: Any,
               state_bound: Any, disturbance: Any, disturbance_matrix: Any, noise: Any, record_events: Any,
-              window_start: Any, flow: Any = "auto") -> _Run:
+              window_start: Any, flow: Any = "auto", stop_diverged: Any = True) -> _Run:
     run = _Run()
     run.plant = plant = as_plant(plant)
     run.pairs = pairs = _pairs(pairs)
     run.t_final = t_final = positive_real(t_final, "t_final")
     run.x0 = real_vector(initial_state, plant.nstates, "initial_state")
-    run.xi0 = _initial_potentials(initial_potentials, len(pairs))
+    run.xi0 = potential_array(initial_potentials, len(pairs))
     run.max_jumps = min(non_negative_int(max_jumps, "max_jumps"), 2**63 - 1)  # beyond 64 bits: no limit in practice
-    if type(state_bound) is not float:
-        try:
-            state_bound = float(state_bound)
-        except (TypeError, ValueError):
-            raise ValueError(f"state_bound must be a number, got {state_bound!r}") from None
-    if not state_bound > 0:
-        raise ValueError(f"state_bound must be > 0, got {state_bound}")
-    run.state_bound = state_bound
+    run.state_bound = positive_bound(state_bound, "state_bound")
     run.window_start = t_final / 2 if window_start is None else finite_real(window_start, "window_start")
     if disturbance is None and disturbance_matrix is None and noise is None:
         run.system, run.alpha, run.inputs = _cached_system(plant, pairs)
@@ -192,6 +161,9 @@ def _validate(plant: Any, pairs: Any, t_final: Any, initial_state: Any, initial_
     run.disturbance, run.noise = disturbance, noise
     run.record = bool(record_events)
     run.flow = engine.flow_method(flow)
+    if not isinstance(stop_diverged, (bool, np.bool_)):
+        raise ValueError(f"stop_diverged must be True or False, got {stop_diverged!r}")
+    run.stop_diverged = bool(stop_diverged)
     return run
 
 
@@ -200,7 +172,10 @@ class Simulator:
 
     Takes the same arguments as :func:`simulate` (without the chunking, progress and
     recording options). ``advance_to(t)`` runs the engine with the GIL released; Ctrl-C stops
-    it promptly with termination ``INTERRUPTED``, keeping the events so far.
+    it promptly and it *returns* ``Termination.INTERRUPTED``, keeping the events so far, instead
+    of raising: this is the incremental API, whose caller decides what an interrupt means (stop,
+    save, or call ``advance_to`` again to go on from where the run stopped). :func:`simulate`
+    raises a :class:`KeyboardInterrupt` instead.
 
     Examples
     --------
@@ -217,9 +192,9 @@ class Simulator:
                  initial_potentials: Any = None, max_jumps: int = 10**7, state_bound: float = 1e150,
                  disturbance: PiecewiseLinear | None = None, disturbance_matrix: Any = None,
                  noise: PiecewiseLinear | None = None, record_events: bool = True,
-                 window_start: float | None = None, flow: str = "auto") -> None:
+                 window_start: float | None = None, flow: str = "auto", stop_diverged: bool = True) -> None:
         run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
-                        disturbance, disturbance_matrix, noise, record_events, window_start, flow)
+                        disturbance, disturbance_matrix, noise, record_events, window_start, flow, stop_diverged)
         self._run = run
         self.plant, self.pairs, self.t_final = run.plant, run.pairs, run.t_final
         self.initial_state, self.initial_potentials = run.x0, run.xi0
@@ -227,7 +202,8 @@ class Simulator:
         self.record_events = run.record
         self._stepper = engine.Stepper(run.system, run.x0, run.xi0, t_final=run.t_final, max_jumps=run.max_jumps,
                                        state_bound=run.state_bound, record=run.record,
-                                       window_start=run.window_start, flow=run.flow)
+                                       window_start=run.window_start, flow=run.flow,
+                                       stop_diverged=run.stop_diverged)
         self._spikes: list[SpikeLog] = []
         self._flows: list[FlowRecord] = []
         self.last_chunk: tuple[SpikeTrain, FlowRecord] | None = None
@@ -293,7 +269,7 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
              noise: PiecewiseLinear | None = None, record_events: bool = True, window_start: float | None = None,
              progress: bool | Callable[[float, float, int], None] = False, recording: Any = None,
              samples_per_flow: int = 16, rerun_options: dict | None = None,
-             chunks: int | None = None, flow: str = "auto") -> SimulationResult:
+             chunks: int | None = None, flow: str = "auto", stop_diverged: bool = True) -> SimulationResult:
     """Simulate a plant in closed loop with spiking neuron pairs, with exact event timing.
 
     Flows are computed in closed form and every threshold crossing and output sign switch is
@@ -318,6 +294,18 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         Stop when max ``|x_i|`` exceeds it (termination ``STATE_BOUND``). The default stops a
         diverging run long before its spikes, ever more frequent, would overflow; with
         ``math.inf`` a run is stopped when its state overflows (``NON_FINITE``).
+    stop_diverged : bool, default True
+        Stop with termination ``DIVERGED`` as soon as the state provably outgrows what the
+        kicks can pull back: between jumps ``||x||' >= m ||x||`` with ``m`` the smallest
+        eigenvalue of ``(A + A^T) / 2``, while a neuron fires at most once per ``delta`` of the
+        output it integrates, so the kicks pull ``||x||`` back at a rate of at most
+        ``r ||x||`` with ``r = sum_k ||B_k|| ||C_k|| max(alpha / delta)``; once ``m > r`` and
+        ``||x||`` exceeds what the potentials already hold
+        (``sum alpha ||B_k|| xi / delta``), ``||x||`` grows at least like ``e^{(m - r) t}``
+        whatever the neurons do. Exact for a scalar plant (``m = a``); for larger plants a
+        sufficient condition (runs it cannot prove are left to ``state_bound``); not applied
+        with a disturbance or noise. False runs on to ``t_final``, ``max_jumps`` or
+        ``state_bound`` whatever it costs.
     disturbance : PiecewiseLinear, optional
         Process disturbance v(t) entering as ``x' = A x + E v``.
     disturbance_matrix : array_like, shape (n, channels), optional
@@ -364,6 +352,10 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
     ------
     ValueError
         On any invalid input, before any work is done.
+    KeyboardInterrupt
+        On Ctrl-C (a :class:`KeyboardInterrupt`, so that a script stops as Python's convention
+        has it): its ``result`` is the run up to the stop, termination ``INTERRUPTED``, every
+        spike and flow kept.
 
     Examples
     --------
@@ -384,13 +376,16 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         # One engine call for the whole run: on short runs each crossing into the engine
         # costs about as much as a hundred spikes.
         run = _validate(plant, pairs, t_final, initial_state, initial_potentials, max_jumps, state_bound,
-                        disturbance, disturbance_matrix, noise, record_events, window_start, flow)
-        return run.result(*engine.run(run.system, run.x0, run.xi0, run.t_final, run.max_jumps, run.state_bound,
-                                      run.record, run.window_start, run.flow))
+                        disturbance, disturbance_matrix, noise, record_events, window_start, flow, stop_diverged)
+        res = run.result(*engine.run(run.system, run.x0, run.xi0, run.t_final, run.max_jumps, run.state_bound,
+                                     run.record, run.window_start, run.flow, run.stop_diverged))
+        if res.termination is Termination.INTERRUPTED:
+            raise keyboard_interrupt(res, f"interrupted at t = {res.t_end:.6g} after {res.metrics.spikes} spikes")
+        return res
     sim = Simulator(plant, pairs, t_final, initial_state, initial_potentials=initial_potentials,
                     max_jumps=max_jumps, state_bound=state_bound, disturbance=disturbance,
                     disturbance_matrix=disturbance_matrix, noise=noise, record_events=record_events,
-                    window_start=window_start, flow=flow)
+                    window_start=window_start, flow=flow, stop_diverged=stop_diverged)
     streamer = None
     if recording is not None:
         streamer = RerunStreamer(recording, sim.plant, sim.pairs, t_final=sim.t_final,
@@ -398,6 +393,7 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
                                  disturbance=sim.disturbance, noise=sim.noise, samples_per_flow=samples_per_flow,
                                  **(rerun_options or {}))
     report, bar = _progress(progress, sim.t_final)
+    interrupted = False
     try:
         for c in range(1, chunks + 1):
             term = sim.advance_to(sim.t_final if c == chunks else sim.t_final * c / chunks)
@@ -408,12 +404,16 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
                 report(sim.time, sim.t_final, sim.jumps)
             if term != Termination.RUNNING:
                 break
+    except KeyboardInterrupt:  # between two engine calls: in a progress report or the streamer
+        interrupted = True
     finally:
         if bar is not None:
             bar.close()
     result = sim.result()
     if streamer is not None:
         streamer.finish(result)
+    if interrupted or result.termination is Termination.INTERRUPTED:
+        raise keyboard_interrupt(result, f"interrupted at t = {result.t_end:.6g} after {result.metrics.spikes} spikes")
     return result
 
 

@@ -34,6 +34,7 @@ states, metrics and samples (``sample`` recomputes them from the same segments).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from typing import Any
@@ -90,8 +91,18 @@ def save(result: SimulationResult, path: str | os.PathLike) -> None:
     if result.disturbance_matrix is not None:
         arrays["disturbance_matrix"] = result.disturbance_matrix
     arrays["header"] = np.array(json.dumps(header))
-    with open(os.fspath(path), "wb") as f:  # np.savez would append ".npz" to other names
-        np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()})  # type: ignore[arg-type]
+    # Written beside the target and renamed over it: an interrupted write never leaves a
+    # truncated file under the name (the rename is atomic on one file system).
+    target = os.fspath(path)
+    tmp = f"{target}.partial"
+    try:
+        with open(tmp, "wb") as f:  # np.savez would append ".npz" to other names
+            np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()})  # type: ignore[arg-type]
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
 
 
 def load(path: str | os.PathLike) -> SimulationResult:
@@ -121,15 +132,14 @@ def load(path: str | os.PathLike) -> SimulationResult:
     n = int(data["A"].shape[0])
     log = SpikeLog(_ro(data["spike_time"]), _ro(data["spike_pair"]), _ro(data["spike_neuron"]),
                    _ro(data["spike_jump"]), _ro(data["spike_z"]), n, K)
+    system = build_system(plant, pairs, disturbance_matrix=E, disturbance=signals["disturbance"],
+                          noise=signals["noise"])
     flows = None
     if "segment_time" in data:
-        system = build_system(plant, pairs, disturbance_matrix=E, disturbance=signals["disturbance"],
-                              noise=signals["noise"])
         flows = FlowRecord(system, _ro(data["segment_time"]), _ro(data["segment_z"]), _ro(data["segment_sign"]))
     alpha = np.array([p.alpha for p in pairs], float).reshape(K, 2)
-    inputs = np.array([p.input for p in pairs], np.int64)
     return SimulationResult.from_fields({
-        "plant": plant, "pairs": pairs, "spikes": SpikeTrain(log, plant.B, alpha, inputs),
+        "plant": plant, "pairs": pairs, "spikes": SpikeTrain(log, system, alpha),
         "termination": Termination[header["termination"]], "t_final": header["t_final"], "t_end": header["t_end"],
         "initial_state": _ro(data["initial_state"]), "final_state": _ro(data["final_state"]),
         "initial_potentials": _ro(data["initial_potentials"]), "final_potentials": _ro(data["final_potentials"]),

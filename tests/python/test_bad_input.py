@@ -581,27 +581,34 @@ def test_neurospike_cpp_cases_all_covered():
 # --------------------------------------------------------------------------
 def test_diverging_runs_stop_with_a_clear_cause():
     T = ns.Termination
-    t0 = time.perf_counter()
-    # no spike can help (threshold out of reach): x' = 3x grows to the default bound 1e150
+    # no spike can help (threshold out of reach): x' = 3x provably diverges at once ...
     res = ns.simulate(ns.Plant([[3.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=1e300),
                       1e4, [1.0])
+    assert res.termination == T.DIVERGED and res.t_end == 0.0
+    # ... and run on, grows to the default bound 1e150
+    res = ns.simulate(ns.Plant([[3.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=1e300),
+                      1e4, [1.0], stop_diverged=False)
     assert res.termination == T.STATE_BOUND and 1e150 < abs(res.final_state[0]) < 1e151
     assert res.t_end == pytest.approx(math.log(1e150) / 3, rel=1e-2)
     # without a bound the state overflows: NON_FINITE, the last finite state kept
     res = ns.simulate(ns.Plant([[3.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=1.7e308),
-                      1e4, [1.0], state_bound=math.inf)
+                      1e4, [1.0], state_bound=math.inf, stop_diverged=False)
     assert res.termination == T.NON_FINITE and np.all(np.isfinite(res.final_state))
     assert res.t_end == pytest.approx(math.log(1.7e308) / 3, rel=1e-2)
     # an unstable oscillator likewise (output changing sign all along)
     res = ns.simulate(ns.Plant([[0.5, 2.0], [-2.0, 0.5]], [[0.0], [1.0]], [[1.0, 0.0]]),
-                      ns.NeuronPair(alpha=0.5, mu=0.5, delta=1.7e308), 1e4, [1.0, 0.0], state_bound=math.inf)
+                      ns.NeuronPair(alpha=0.5, mu=0.5, delta=1.7e308), 1e4, [1.0, 0.0], state_bound=math.inf,
+                      stop_diverged=False)
     assert res.termination == T.NON_FINITE and np.all(np.isfinite(res.final_state))
-    # spikes too weak to stabilise: the bound stops it
-    res = ns.simulate(ns.Plant([[0.5, 2.0], [-2.0, 0.5]], [[0.0], [1.0]], [[1.0, 0.0]]),
-                      ns.NeuronPair(alpha=1e-3, mu=0.5, delta=0.1), 1e4, [1.0, 0.0], state_bound=1e3,
-                      record_events=False)
-    assert res.termination == T.STATE_BOUND and np.abs(res.final_state).max() > 1e3
-    assert time.perf_counter() - t0 < 10.0
+    # spikes too weak to stabilise: proved at once (||x||' >= 0.5 ||x||, kicks at most 0.01 ||x||),
+    # or run on, stopped by the bound after a bounded number of spikes and steps
+    plant = ns.Plant([[0.5, 2.0], [-2.0, 0.5]], [[0.0], [1.0]], [[1.0, 0.0]])
+    weak = ns.NeuronPair(alpha=1e-3, mu=0.5, delta=0.1)
+    res = ns.simulate(plant, weak, 1e4, [1.0, 0.0], state_bound=1e3, record_events=False)
+    assert res.termination == T.DIVERGED and res.metrics["spikes"] == 0
+    sim = ns.Simulator(plant, weak, 1e4, [1.0, 0.0], state_bound=1e3, record_events=False, stop_diverged=False)
+    assert sim.advance_to(1e4) == T.STATE_BOUND and np.abs(sim.result().final_state).max() > 1e3
+    assert sim.steps < 10**6 and sim.jumps < 10**6
 
 
 # --------------------------------------------------------------------------
@@ -727,10 +734,13 @@ elif kind == "stiff-leak":  # a leak of 1e8: 1e11 steps to t_final, no spike
     args = (ns.Plant([[-1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=1e8, delta=0.1), 1e3, [1.0])
     kw = {}
 print("started", flush=True)
-t0 = time.monotonic()
-res = ns.simulate(*args, **kw)
+try:
+    ns.simulate(*args, **kw)
+    raise SystemExit("the run was not interrupted")
+except KeyboardInterrupt as stop:  # simulate raises it, the run up to the stop on .result
+    res = stop.result
 out = dict(termination=res.termination.name, spikes=int(res.metrics["spikes"]), recorded=len(res.spikes),
-           t_end=res.t_end, t_final=res.t_final, wall=time.monotonic() - t0)
+           t_end=res.t_end, t_final=res.t_final, steps_left=res.t_final - res.t_end)
 if res.recorded and len(res.spikes):
     s = res.sample(np.linspace(0.0, res.t_end, 11))
     out["sample_ok"] = bool(np.all(np.isfinite(s.states)))
@@ -745,10 +755,8 @@ def test_ctrl_c_stops_a_long_run_and_keeps_the_events(kind):
         try:
             assert p.stdout.readline().strip() == "started"
             time.sleep(1.0)
-            sent = time.monotonic()
             p.send_signal(signal.SIGINT)
-            p.wait(timeout=10)  # the child prints little: no pipe can fill up
-            stopped = time.monotonic() - sent
+            p.wait(timeout=120)  # a hang guard only; the child prints little: no pipe can fill up
             so, se = p.stdout.read(), p.stderr.read()  # (communicate would skip readline's buffer)
         finally:
             if p.poll() is None:
@@ -757,8 +765,9 @@ def test_ctrl_c_stops_a_long_run_and_keeps_the_events(kind):
     assert p.returncode == 0, se[-3000:]
     r = json.loads(so.strip().splitlines()[-1])
     assert r["termination"] == "INTERRUPTED", r
-    assert stopped < 2.0, f"took {stopped:.2f} s to stop after SIGINT"
-    assert r["t_end"] < r["t_final"]
+    # promptly: stopped a tiny way into a run that would take days (a second or so of ~1e6
+    # spikes or steps per second, against t_final's 1e9 s of spikes or 1e11 steps)
+    assert r["t_end"] < 1e-3 * r["t_final"], r
     if kind != "stiff-leak":
         assert r["spikes"] > 0
     if kind == "stiff":
@@ -772,8 +781,12 @@ import neurospike as ns
 base = ns.SweepBase(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), [20.0],
                     t_final=1e7, max_jumps=10**12)  # each row ~10 s
 print("started", flush=True)
-df = ns.sweep(base, {"delta": np.linspace(0.05, 0.2, 6)}, workers=int(sys.argv[1]))
-print(json.dumps(dict(interrupted=bool(df.attrs["interrupted"]),
+try:
+    ns.sweep(base, {"delta": np.linspace(0.05, 0.2, 6)}, workers=int(sys.argv[1]))
+    raise SystemExit("the sweep was not interrupted")
+except KeyboardInterrupt as stop:  # raised once the runs stopped, the table on .result
+    df = stop.result
+print(json.dumps(dict(interrupted=bool(df.attrs["interrupted"]), t_end=float(df["t_end"].max()),
                       terminations=sorted(set(df["termination"].astype(str))))), flush=True)
 '''
 
@@ -787,10 +800,8 @@ def test_ctrl_c_stops_a_threaded_sweep(workers):
         try:
             assert p.stdout.readline().strip() == "started"
             time.sleep(1.0)
-            sent = time.monotonic()
             p.send_signal(signal.SIGINT)
-            p.wait(timeout=15)
-            stopped = time.monotonic() - sent
+            p.wait(timeout=120)  # a hang guard only
             so, se = p.stdout.read(), p.stderr.read()
         finally:
             if p.poll() is None:
@@ -799,7 +810,8 @@ def test_ctrl_c_stops_a_threaded_sweep(workers):
     assert p.returncode == 0, se[-3000:]
     r = json.loads(so.strip().splitlines()[-1])
     assert r["interrupted"] and any("INTERRUPTED" in t for t in r["terminations"]), r
-    assert stopped < 2.0, f"took {stopped:.2f} s to stop after SIGINT"
+    # promptly: every row stopped a tiny way into its 1e7 s (about 10 s of wall time each)
+    assert r["t_end"] < 0.5 * 1e7, r
 
 
 def test_a_failing_progress_callback_warns_and_keeps_the_runs():

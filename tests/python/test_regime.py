@@ -21,7 +21,12 @@ def test_paper_example_settles():
 
 
 def test_too_weak_kicks_diverge_and_say_so():
+    # ||x||' >= 0.3 ||x|| while the kicks pull back at most 2 * 0.01 / 0.1 = 0.2 ||x||: proved
     res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0])
+    assert res.termination == ns.Termination.DIVERGED and res.t_end == 0.0
+    assert res.regime.diverging and res.summary()["regime"] == "diverging"
+    # run on, the envelope of the run says the same
+    res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0], stop_diverged=False)
     assert res.termination == ns.Termination.T_FINAL  # nothing stopped it ...
     assert res.regime.diverging and not res.regime.settled  # ... but its envelope rises
     assert res.summary()["regime"] == "diverging"
@@ -31,7 +36,8 @@ def test_too_weak_kicks_diverge_and_say_so():
 
 
 def test_state_bound_counts_as_diverging():
-    res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0], state_bound=5.0)
+    res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0], state_bound=5.0,
+                      stop_diverged=False)
     assert res.termination == ns.Termination.STATE_BOUND
     assert res.regime.diverging and "state_bound" in res.regime.reason
 
@@ -39,7 +45,7 @@ def test_state_bound_counts_as_diverging():
 def test_regime_survives_pickling():
     import pickle
 
-    res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0])
+    res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0], stop_diverged=False)
     again = pickle.loads(pickle.dumps(res))
     assert again.regime == res.regime
 
@@ -66,11 +72,14 @@ output = 1
 input = 1
 """)
     rc = main(["run", str(toml), "--out", str(tmp_path / "div.rrd")])
-    out = capsys.readouterr().out
-    assert rc == 0
+    out, err = capsys.readouterr()
+    assert rc == 4 and "DIVERGED at t = 0" in out and "diverged" in err  # stopped at once
+    rc = main(["run", str(toml), "--out", str(tmp_path / "div.rrd"), "--no-stop-diverged"])
+    out, err = capsys.readouterr()
+    assert rc == 0  # run on to t_final: the run ended as asked, though it diverges
     assert "DIVERGING" in out and "no bound: not settled" in out
     assert "per pair" in out
-    res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0])
+    res = ns.simulate(OSC, _weak_pairs(0.01), t_final=10.0, initial_state=[1.0, 0.0], stop_diverged=False)
     fig = ns.plot_run(res)
     titles = [ax.get_title() for ax in fig.axes]
     assert any("not settled" in t for t in titles)

@@ -104,7 +104,10 @@ def test_to_control_round_trip(paper):
 def test_incremental_chunks_do_not_change_the_result(paper):
     res = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1),
                       chunks=53, **PAPER)
-    np.testing.assert_allclose(res.spikes.time, paper.spikes.time, rtol=0, atol=1e-13)
+    # the engine's steps do not depend on where a call ends: the same arc, bit for bit
+    np.testing.assert_array_equal(res.spikes.time, paper.spikes.time)
+    np.testing.assert_array_equal(res.spikes.state_before, paper.spikes.state_before)
+    np.testing.assert_array_equal(res.final_state, paper.final_state)
 
 
 def test_progress_callable_sees_time_grow():
@@ -130,7 +133,10 @@ def test_terminations_are_reported():
     pair = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
     assert ns.simulate(plant, pair, max_jumps=3, **PAPER).termination == ns.Termination.MAX_JUMPS
     slow = ns.NeuronPair(alpha=0.5, mu=0.5, delta=100.0)
+    # x' = x against kicks of at most alpha / delta = 0.005 per unit of |x|: provably diverging
     res = ns.simulate(plant, slow, t_final=100.0, initial_state=[20.0], state_bound=1e4)
+    assert res.termination == ns.Termination.DIVERGED and res.t_end == 0.0 and len(res.spikes) == 0
+    res = ns.simulate(plant, slow, t_final=100.0, initial_state=[20.0], state_bound=1e4, stop_diverged=False)
     assert res.termination == ns.Termination.STATE_BOUND and res.t_end < 100.0
 
 
@@ -207,13 +213,14 @@ def test_one_call_run_equals_the_incremental_simulator():
         sim.advance_to(t)
     inc = sim.result()
     assert len(one.spikes) > 100 and one.termination == inc.termination == ns.Termination.T_FINAL
-    np.testing.assert_allclose(one.spikes.time, inc.spikes.time, rtol=0, atol=1e-12)
+    # the same steps, so the same roundings: bit for bit
+    np.testing.assert_array_equal(one.spikes.time, inc.spikes.time)
     np.testing.assert_array_equal(one.spikes.pair, inc.spikes.pair)
     np.testing.assert_array_equal(one.spikes.neuron, inc.spikes.neuron)
-    np.testing.assert_allclose(one.final_state, inc.final_state, rtol=0, atol=1e-12)
-    assert one.metrics.keys() == inc.metrics.keys() and one.metrics["spikes"] == inc.metrics["spikes"]
+    np.testing.assert_array_equal(one.final_state, inc.final_state)
+    assert one.metrics.as_dict() == inc.metrics.as_dict()
     t = np.linspace(0.0, 30.0, 301)
-    np.testing.assert_allclose(one.sample(t).states, inc.sample(t).states, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(one.sample(t).states, inc.sample(t).states)
 
 
 def test_fast_result_construction_fills_every_field():

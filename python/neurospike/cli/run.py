@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
@@ -11,14 +12,14 @@ import sys
 import time
 import warnings
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
 from .. import theory
-from ..arc import inter_spike_times, ultimate_bound
+from ..arc import figures, ultimate_bound
 from ..errors import CliError
 from ..progress import progress_bar
 from ..result import SimulationResult
@@ -35,32 +36,27 @@ DEFAULT_MAX_ROWS = 1_000_000
 
 
 def summarize(result: SimulationResult, window: tuple[float, float]) -> dict[str, Any]:
-    """Run statistics: spikes, termination, ultimate bound and inter-spike times over the steady-state window."""
+    """Run statistics over the steady-state window: :func:`neurospike.arc.figures` (the record
+    ``summary()``, ``theory.empirical`` and the sweep table share) with the command line's
+    breakdowns (per neuron, pair and state) beside it."""
     sp = result.spikes
-    ts = np.asarray(sp.time, float)
     neuron = np.asarray(sp.neuron, int)
     t0, t1 = float(window[0]), float(window[1])
-    t1c = min(t1, float(result.t_end))
-    isi, isi_w = inter_spike_times(ts, (t0, t1c))
+    fig = figures(result, t0, t1)
+    t1c = fig.window_end
     ub = ultimate_bound(result, (t0, t1c)) if t1c > t0 else np.array([math.nan])
-    return {
-        "spikes": int(len(ts)),
+    out = fig.as_dict()
+    out.update({
         "spikes_neuron1": int(np.sum(neuron == 1)),
         "spikes_neuron2": int(np.sum(neuron == 2)),
-        "termination": result.termination.name,
-        "t_end": float(result.t_end),
         "t_final": float(result.t_final),
         "window": [t0, t1],
-        "ultimate_bound": float(np.max(ub)) if len(ub) else math.nan,
         "ultimate_bound_per_state": [float(v) for v in ub],
-        "min_inter_spike_time": float(isi.min()) if isi.size else math.nan,
-        "min_inter_spike_time_window": float(isi_w.min()) if isi_w.size else math.nan,
-        "spikes_window": int(np.sum((ts >= t0) & (ts <= t1c))),
         "spikes_per_pair": [int(np.sum(np.asarray(sp.pair) == k)) for k in range(len(result.pairs))],
-        "regime": "settled" if result.regime.settled else str(result.regime).split(":")[0],
         "regime_detail": result.regime.reason,
         "final_state": [float(v) for v in np.asarray(result.final_state, float).reshape(-1)],
-    }
+    })
+    return out
 
 
 def _json_safe(v: Any) -> Any:
@@ -97,9 +93,9 @@ def _print_summary(console: Console, name: str, summary: dict, extra_rows: Seque
     tab.add_row(f"{label}, t ∈ [{t0:g}, {t1:g}]", _fmt_num(summary["ultimate_bound"]))
     if len(summary["ultimate_bound_per_state"]) > 1:
         tab.add_row("  per state", ", ".join(_fmt_num(v) for v in summary["ultimate_bound_per_state"]))
-    tab.add_row("min inter-spike time (overall)", _fmt_num(summary["min_inter_spike_time"], " s"))
+    tab.add_row("min inter-spike time (overall)", _fmt_num(summary["min_isi"], " s"))
     tab.add_row(f"min inter-spike time, t ∈ [{t0:g}, {t1:g}]",
-                _fmt_num(summary["min_inter_spike_time_window"], " s") + f"  ({summary['spikes_window']} spikes)")
+                _fmt_num(summary["min_isi_window"], " s") + f"  ({summary['spikes_window']} spikes)")
     for k, v in extra_rows:
         tab.add_row(k, v)
     console.print(tab)
@@ -139,7 +135,31 @@ def _rrd_default(spec: str, scenario: Scenario) -> str:
     return f"{base}.rrd"
 
 
+# Exit status of ``neurospike run``, for scripts (2, as everywhere, for bad input).
+RUN_OK, RUN_DIVERGED, RUN_INTERRUPTED = 0, 4, 130
+# Terminations that say the state grew out of bounds: the run diverged.
+_DIVERGED = ("DIVERGED", "STATE_BOUND", "NON_FINITE")
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[list]:
+    """Ctrl-C noted, not raised, while the files are written: a second Ctrl-C must not leave a
+    half-written file. Yields the list of signals received."""
+    got: list = []
+    try:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
+    except ValueError:  # not the main thread: nothing to defer
+        yield got
+        return
+    try:
+        yield got
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    """Exit status: 0 the run ended (t_final or max_jumps), 4 it diverged (``DIVERGED``,
+    ``STATE_BOUND``, ``NON_FINITE``), 130 Ctrl-C stopped it (every file written up to the stop)."""
     out_console = Console(highlight=False, soft_wrap=False)
     err_console = Console(stderr=True)
     sc = _load(args.scenario, t_final=args.t_final, max_jumps=args.max_jumps, samples_per_flow=args.samples_per_flow)
@@ -155,20 +175,34 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                 grpc_port=args.grpc_port, web_port=args.web_port, open_browser=args.browser)
     stats: dict = {}
     show_progress = (not args.no_progress) and err_console.is_terminal
+    options: dict[str, Any] = {"stop_diverged": not args.no_stop_diverged}
+    interrupted = False
     try:
-        if viewer:  # live streaming only matters for a viewer; a file is written after the run (same content)
-            rerun_options = {"max_rows": args.max_rows or None, "stats": stats, "timeline": args.timeline}
-            if sc.steady_state != (0.5 * sc.t_final, sc.t_final):
-                rerun_options["zoom"] = sc.steady_state
-            with warnings.catch_warnings():  # a viewer that goes away is reported below, in one line
-                warnings.filterwarnings("ignore", "the Rerun viewer went away", RuntimeWarning)
-                result = _simulate(sc, progress=show_progress, console=err_console, recording=rec,
-                                   samples_per_flow=sc.samples_per_flow, rerun_options=rerun_options)
-        else:
-            result = _simulate(sc, progress=show_progress, console=err_console)
-            log_to_rerun(result, rec, samples_per_flow=sc.samples_per_flow, zoom=sc.steady_state,
-                         max_rows=args.max_rows or None, stats=stats, timeline=args.timeline)
-        viewer_lost = flush_recording(rec) or stats.get("viewer_lost")
+        try:
+            if viewer:  # live streaming only matters for a viewer; a file is written after the run (same content)
+                rerun_options = {"max_rows": args.max_rows or None, "stats": stats, "timeline": args.timeline}
+                if sc.steady_state != (0.5 * sc.t_final, sc.t_final):
+                    rerun_options["zoom"] = sc.steady_state
+                with warnings.catch_warnings():  # a viewer that goes away is reported below, in one line
+                    warnings.filterwarnings("ignore", "the Rerun viewer went away", RuntimeWarning)
+                    result = _simulate(sc, progress=show_progress, console=err_console, recording=rec,
+                                       samples_per_flow=sc.samples_per_flow, rerun_options=rerun_options, **options)
+            else:
+                result = _simulate(sc, progress=show_progress, console=err_console, **options)
+        except KeyboardInterrupt as stop:  # the run up to the stop: written out below like a whole one
+            if not hasattr(stop, "result"):
+                raise
+            result, interrupted = stop.result, True
+        with _sigint_deferred() as late:
+            if not viewer:
+                log_to_rerun(result, rec, samples_per_flow=sc.samples_per_flow, zoom=sc.steady_state,
+                             max_rows=args.max_rows or None, stats=stats, timeline=args.timeline)
+            viewer_lost = flush_recording(rec) or stats.get("viewer_lost")
+            if args.save is not None:
+                save(result, args.save)
+            if args.plot is not None:
+                plot_run(result, args.plot, zoom=sc.steady_state)
+        interrupted = interrupted or bool(late)
     except RuntimeError as e:  # a file sink failed
         raise CliError(f"Rerun: {one_line(e)}") from None
     if viewer_lost:  # the run went on without it: say so, once
@@ -186,18 +220,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if out is not None:
         summary["rrd"] = str(out)
     if args.plot is not None:
-        plot_run(result, args.plot, zoom=sc.steady_state)
         summary["plot"] = str(args.plot)
         notes.append(f"figure: {args.plot}")
     if args.save is not None:
-        save(result, args.save)
         summary["saved"] = str(args.save)
         notes.append(f"run: {args.save} (ns.load)")
     if args.json:
         print(json.dumps(_json_safe(summary), indent=2))
     else:
         _print_summary(out_console, sc.name, summary, _theorem_rows(sc) + [("output", n) for n in notes])
-    if args.serve:
+    if args.serve and not interrupted:
         web = next(n for n in notes if n.startswith("web viewer"))
         err_console.print(f"Serving the recording, {web} -- press Ctrl-C to stop", highlight=False, soft_wrap=True)
 
@@ -217,7 +249,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except RuntimeError as e:
         if not viewer_lost:
             raise CliError(f"Rerun: {one_line(e)}") from None
-    return 0
+    if interrupted:
+        print(f"neurospike run: interrupted at t = {result.t_end:.6g} s after {len(result.spikes)} spikes; "
+              "the files written hold the run up to there", file=sys.stderr, flush=True)
+        return RUN_INTERRUPTED
+    if result.termination.name in _DIVERGED:
+        print(f"neurospike run: the run diverged ({result.termination.name} at t = {result.t_end:.6g} s)"
+              + ("" if args.no_stop_diverged else "; --no-stop-diverged runs it on"), file=sys.stderr, flush=True)
+        return RUN_DIVERGED
+    return RUN_OK
 
 
 def _check_writable(path: str, opt: str) -> None:
@@ -338,7 +378,10 @@ def add_run_parsers(sub: Any) -> None:
     r = sub.add_parser("run", help="simulate a scenario and log it to Rerun (an .rrd file by default)",
                        description="Simulate SCENARIO, log states, outputs, potentials and spikes to Rerun and print a "
                                    "summary. Without --spawn/--connect/--serve the recording is written to "
-                                   "SCENARIO.rrd (basename of the TOML file or the built-in name).")
+                                   "SCENARIO.rrd (basename of the TOML file or the built-in name).",
+                       epilog="exit status: 0 the run ended (t_final or max_jumps); 4 it diverged (DIVERGED, "
+                              "STATE_BOUND or NON_FINITE); 130 Ctrl-C stopped it, every file (.rrd, --save, --plot) "
+                              "written up to the last spike; 2 bad input")
     r.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     r.add_argument("--out", "-o", metavar="FILE.rrd", help="write the recording to this .rrd file "
                    "(default SCENARIO.rrd unless a viewer sink is chosen)")
@@ -362,6 +405,9 @@ def add_run_parsers(sub: Any) -> None:
                         "of it only the jump sides are logged, at the budget logging stops")
     r.add_argument("--t-final", type=pos_float, metavar="T", help="override the final time")
     r.add_argument("--max-jumps", type=nonneg_int, metavar="N", help="override the maximum number of jumps")
+    r.add_argument("--no-stop-diverged", action="store_true",
+                   help="run on a run whose state provably outgrows what its kicks can pull back (by default it "
+                        "stops there with DIVERGED: see ns.simulate's stop_diverged)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON instead of a table")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)

@@ -141,6 +141,10 @@ def _run(args: argparse.Namespace) -> int:
         res = sweep(spec.base, spec.grid, workers=workers, client=client, chunk_size=chunk,
                     progress=(lambda done, total: bar.update(done, total=total)) if bar is not None else False,
                     window_start=opts.get("window_start"), rho=rho, out=out if stream else None)
+    except KeyboardInterrupt as stop:  # the finished rows are written below, then exit 130
+        if not hasattr(stop, "result"):
+            raise
+        res = stop.result
     finally:
         if bar is not None:
             bar.close()

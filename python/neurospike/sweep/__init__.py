@@ -47,11 +47,18 @@ Results
 One row per run, in grid order: the swept values, then
 
 ``spikes``, ``steps``, ``termination`` (a :class:`neurospike.Termination` name, or ``"ERROR"``),
-``t_end``, ``last_spike_time``, ``min_isi``, ``min_isi_window``, ``ultimate_bound`` (max ``|x_i|`` over
-the window ``[window_start, t_end]``, NaN if the run stopped before the window), ``max_abs_y_window``,
+``t_end``, ``last_spike_time``, ``min_isi``, ``min_isi_window``, ``ultimate_bound`` (the sup of ``|x_i|``
+over the window ``[window_start, t_end]`` of the exact arc, NaN if the run stopped before the window),
+``max_abs_y_window`` (at jump sides and step ends),
 ``x_final_0 ...``, ``diverged``, ``error`` (missing, or why the run could not be made), and the
 Theorem 1 figures (:mod:`neurospike.theory`) ``rho_min``, ``rho``, ``delta_bound``, ``delta_max``,
 ``psi``, ``region``, ``guaranteed_bound``, ``tau``, ``theorem_holds``.
+
+``spikes``, ``termination``, ``t_end``, ``min_isi``, ``min_isi_window`` and ``ultimate_bound`` hold
+the values :func:`neurospike.arc.figures` (``SimulationResult.summary``) gives for the same run
+(NaN for "no data": no interval, an empty window). A row whose state provably outgrows what
+its kicks can pull back stops early with ``DIVERGED`` (see ``stop_diverged`` of
+:func:`neurospike.simulate`).
 
 The Theorem 1 columns are filled for scalar plants (1 state, input, output) with one symmetric
 pair, ``a > 0``, ``c b > 0``, zero initial potentials and no noise or disturbance, and are NaN
@@ -66,12 +73,13 @@ hypothesis holds for this run (including ``|x0| <= sigma Psi``). With no admissi
 (``rho_min >= 1``) the rho-dependent figures are NaN and ``theorem_holds`` is False.
 
 ``diverged`` is a heuristic (max-norms; ``kick`` = largest spike amplitude times its column of ``B``):
-the run stopped on ``STATE_BOUND`` or ``NON_FINITE``, or its ultimate bound or final state exceeds
+the run stopped on ``STATE_BOUND``, ``NON_FINITE`` or ``DIVERGED``, or its ultimate bound or final state exceeds
 ``10 * max(|x0|, kick)``, or its final state exceeds both ``|x0|`` and ``10 * kick`` (it grew and
 is far above the spike scale).
 
 ``df.attrs`` holds ``"events"`` (``{row: {"time", "pair", "neuron"}}`` for the rows in ``keep_events``),
-``"interrupted"`` (Ctrl-C stopped the runs not yet finished), ``"elapsed"`` (seconds, the whole
+``"interrupted"`` (Ctrl-C stopped the runs not yet finished: the table is then on the
+a :class:`KeyboardInterrupt` that :func:`sweep` raises), ``"elapsed"`` (seconds, the whole
 call), ``"run_elapsed"`` (the runs alone: not parsing the grid, starting a cluster or writing the rows) and
 ``"theory_params"`` (the base's scalar a, b, c, alpha, mu, delta, x0 used by
 :func:`neurospike.viz.plot_sweep_map`, or None).
@@ -85,7 +93,8 @@ engine System per distinct row built in Python; both give the same rows.
 
 With ``out="file.parquet"`` the rows are written chunk by chunk (bounded memory; a ``row`` column
 holds each row's grid position) and :func:`sweep` returns a :class:`SweepOutput` instead of the
-table; on Ctrl-C every finished row is in the file.
+table; on Ctrl-C every finished row is in the file (then :func:`sweep` raises
+a :class:`KeyboardInterrupt`, as :func:`neurospike.simulate` does).
 """
 
 
@@ -104,6 +113,7 @@ import numpy as np
 import pandas as pd
 
 from ..engine import Termination
+from ..errors import keyboard_interrupt
 from ..progress import progress_bar
 from ..validation import finite_real, non_negative_int, positive_int
 from .base import SweepBase, as_base
@@ -265,7 +275,7 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
     out : path, optional
         Stream the rows to this Parquet file chunk by chunk instead of returning them (bounded
         memory); a column ``row`` holds each row's grid position. On Ctrl-C every finished row
-        is on disk.
+        is on disk before a :class:`KeyboardInterrupt` is raised.
 
     Returns
     -------
@@ -278,6 +288,11 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
         Before any run, for an unknown name, an empty grid, a non-numeric or non-finite value,
         or bad options. A row that cannot be run (``delta <= 0``, say) is not an error: its
         message goes in the ``error`` column and the other rows run.
+    KeyboardInterrupt
+        On Ctrl-C, as :func:`neurospike.simulate` (a :class:`KeyboardInterrupt`): once the
+        runs have stopped and every finished row is tabulated (and written, with ``out``). Its
+        ``result`` is the table, whose unfinished rows are marked ``INTERRUPTED`` and
+        ``attrs["interrupted"]`` True, or the :class:`SweepOutput` of the file.
     """
     t_start = time.perf_counter()
     b = as_base(base)
@@ -350,14 +365,19 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
             cl.close()
         if sink is not None:
             sink.close()
+    result: Any
     if sink is not None:
-        return SweepOutput(path=sink.path, rows=R, rows_written=sink.rows, interrupted=interrupted,
-                           elapsed=time.perf_counter() - t_start, run_elapsed=run_elapsed,
-                           terminations=dict(sink.terminations), theory_params=theory_params(b))
-    df = tables[0] if len(tables) == 1 else pd.concat(tables)
-    df.attrs = {"events": events, "interrupted": interrupted, "elapsed": time.perf_counter() - t_start,
-                "run_elapsed": run_elapsed, "theory_params": theory_params(b)}
-    return df
+        result = SweepOutput(path=sink.path, rows=R, rows_written=sink.rows, interrupted=interrupted,
+                             elapsed=time.perf_counter() - t_start, run_elapsed=run_elapsed,
+                             terminations=dict(sink.terminations), theory_params=theory_params(b))
+    else:
+        result = tables[0] if len(tables) == 1 else pd.concat(tables)
+        result.attrs = {"events": events, "interrupted": interrupted, "elapsed": time.perf_counter() - t_start,
+                        "run_elapsed": run_elapsed, "theory_params": theory_params(b)}
+    if interrupted:  # as simulate does: the script stops, what was finished is on the exception
+        raise keyboard_interrupt(result, "sweep interrupted: the finished rows are on .result"
+                          + (f" and in {sink.path}" if sink is not None else ""))
+    return result
 
 
 _STREAM_CHUNK = 20_000  # rows per engine call and Parquet row group with out=
