@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["finite_real", "positive_real", "non_negative_int", "positive_int", "real_vector", "real_matrix"]
+__all__ = ["finite_real", "positive_real", "positive_bound", "non_negative_int", "positive_int", "real_vector",
+           "real_matrix", "rows_matrix", "potential_array", "neuron_values"]
 
 
 def finite_real(value: Any, name: str) -> float:
@@ -38,8 +39,24 @@ def positive_real(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a real number, got {value!r}")
     out = float(value)
-    if not out > 0:
+    if not (math.isfinite(out) and out > 0):
         raise ValueError(f"{name} must be finite and > 0, got {out}")
+    return out
+
+
+def positive_bound(value: Any, name: str) -> float:
+    """``value`` as a float > 0 where ``inf`` means "no bound" (anything ``float()`` converts,
+    except bools)."""
+    if type(value) is float and value > 0:
+        return value
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not out > 0:
+        raise ValueError(f"{name} must be > 0, got {out}")
     return out
 
 
@@ -103,3 +120,72 @@ def real_matrix(value: Any, name: str) -> np.ndarray:
         raise ValueError(f"{name}{list(bad)} is not finite ({m[bad]})")
     m.setflags(write=False)
     return m
+
+
+def rows_matrix(value: Any, rows: int, name: str) -> np.ndarray:
+    """``value`` as a finite float64 matrix with ``rows`` rows (a vector of that length is one
+    column): a matrix that multiplies a signal, such as the disturbance matrix E."""
+    try:
+        m = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real matrix") from None
+    if m.ndim == 1 and m.size == rows:
+        m = m.reshape(-1, 1)
+    if m.ndim != 2 or m.shape[0] != rows:
+        raise ValueError(f"{name} must have {rows} rows, got shape {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise ValueError(f"{name} must be finite")
+    return m
+
+
+def potential_array(value: Any, K: int, name: str = "initial_potentials") -> np.ndarray:
+    """``value`` as the (K, 2) potentials of K pairs (finite, >= 0); None gives zeros, and one
+    pair's (2,) is accepted for K = 1."""
+    if value is None:
+        return np.zeros((K, 2))
+    try:
+        xi0 = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real (K, 2) array") from None
+    if xi0.shape == (2,) and K == 1:
+        xi0 = xi0.reshape(1, 2)
+    if xi0.shape != (K, 2):
+        raise ValueError(f"{name} must have shape ({K}, 2), got {xi0.shape}")
+    if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
+        raise ValueError(f"{name} must be finite and >= 0")
+    return xi0
+
+
+def neuron_values(value: Any, name: str, *, positive: bool) -> tuple[float, float]:
+    """``value`` as (neuron 1, neuron 2) of a pair: one number for both, or two; finite, and
+    > 0 with ``positive`` (alpha, delta), else >= 0 (mu)."""
+    # Plain floats first: the abstract-base-class checks below cost more than the rest.
+    if type(value) is float and math.isfinite(value) and (value > 0 if positive else value >= 0):
+        return (value, value)
+    if type(value) is tuple and len(value) == 2 and type(value[0]) is float and type(value[1]) is float:
+        a, b = value
+        if math.isfinite(a) and math.isfinite(b) and (min(a, b) > 0 if positive else min(a, b) >= 0):
+            return value
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        items: tuple = (value, value)
+    else:
+        try:
+            items = tuple(value)
+        except TypeError:
+            raise ValueError(f"{name} must be a number or a pair (neuron 1, neuron 2), got {value!r}") from None
+        if len(items) != 2:
+            raise ValueError(f"{name} must be a number or a pair (neuron 1, neuron 2), got {len(items)} values")
+    out = []
+    for i, v in enumerate(items):
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} for neuron {i + 1} must be a real number, got {v!r}") from None
+        if not math.isfinite(f):
+            raise ValueError(f"{name} for neuron {i + 1} must be finite, got {f}")
+        if positive and not f > 0:
+            raise ValueError(f"{name} for neuron {i + 1} must be > 0, got {f}")
+        if not positive and f < 0:
+            raise ValueError(f"{name} for neuron {i + 1} must be >= 0, got {f}")
+        out.append(f)
+    return (out[0], out[1])

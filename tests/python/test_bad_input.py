@@ -863,3 +863,34 @@ def test_unrecorded_run_memory_is_bounded():
     m = json.loads(so.strip().splitlines()[-1])
     growth_mb = (m[str(10**7)]["hwm_kb"] - m[str(10**6)]["hwm_kb"]) / 1024
     assert growth_mb < 20, f"peak RSS grew by {growth_mb:.1f} MB from 1e6 to 1e7 spikes: {m}"
+
+
+# --------------------------------------------------------------------------
+# one check per rule (neurospike.validation), whoever takes the argument
+# --------------------------------------------------------------------------
+def test_positive_real_refuses_inf_as_its_docstring_says():
+    from neurospike.validation import positive_real
+
+    with pytest.raises(ValueError, match="t_final must be finite and > 0, got inf"):
+        positive_real(math.inf, "t_final")
+    with pytest.raises(ValueError, match="t_final must be finite and > 0, got inf"):
+        ns.Simulator(scalar_plant(), ns.NeuronPair(0.5, 0.5, 0.1), t_final=np.float64(math.inf), initial_state=[1.0])
+
+
+@pytest.mark.parametrize("changes, match", [
+    (dict(t_final=-1.0), "t_final must be finite and > 0"),
+    (dict(t_final=math.inf), "t_final must be finite and > 0"),
+    (dict(initial_state=[1.0, 2.0]), "initial_state must have 1 entries"),
+    (dict(initial_potentials=[[0.1, -0.1]]), "initial_potentials must be finite and >= 0"),
+    (dict(initial_potentials=[[0.1, 0.1, 0.1]]), r"initial_potentials must have shape \(1, 2\)"),
+    (dict(max_jumps=1.5), "max_jumps must be a non-negative integer"),
+    (dict(state_bound=0.0), "state_bound must be > 0"),
+])
+def test_a_sweep_base_checks_as_simulate_does(changes, match):
+    kw = dict(plant=scalar_plant(), pairs=ns.NeuronPair(0.5, 0.5, 0.1), initial_state=[1.0], t_final=1.0)
+    kw.update(changes)
+    with pytest.raises(ValueError, match=match):
+        ns.SweepBase(**kw)
+    sim_kw = {k: v for k, v in kw.items() if k not in ("plant", "pairs")}
+    with pytest.raises(ValueError, match=match):
+        ns.simulate(kw["plant"], kw["pairs"], **sim_kw)

@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
-import numbers
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
 
 from ..neurons import NeuronPair
 from ..plant import as_plant
 from ..scenarios import Scenario
 from ..signals import PiecewiseLinear
-from ..validation import finite_real
+from ..validation import (finite_real, non_negative_int, positive_bound, positive_real, potential_array, real_vector,
+                          rows_matrix)
 
 __all__ = ["SweepBase", "as_base", "NEURON_KEYS", "SIGNALS"]
 
@@ -66,20 +65,12 @@ class SweepBase:
         if not pairs or not all(isinstance(p, NeuronPair) for p in pairs):
             raise ValueError("pairs must be a NeuronPair or a non-empty sequence of them")
         object.__setattr__(self, "pairs", pairs)
-        x0 = np.array(self.initial_state, dtype=float).reshape(-1)
-        if x0.shape != (plant.nstates,) or not np.all(np.isfinite(x0)):
-            raise ValueError(f"initial_state must hold {plant.nstates} finite value(s), got {self.initial_state!r}")
-        object.__setattr__(self, "initial_state", x0)
-        object.__setattr__(self, "t_final", finite_real(self.t_final, "t_final"))
+        object.__setattr__(self, "initial_state", real_vector(self.initial_state, plant.nstates, "initial_state"))
+        object.__setattr__(self, "t_final", positive_real(self.t_final, "t_final"))
         if self.initial_potentials is not None:
-            xi0 = np.array(self.initial_potentials, dtype=float).reshape(len(pairs), 2)
-            if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
-                raise ValueError("initial_potentials must be finite and >= 0")
-            object.__setattr__(self, "initial_potentials", xi0)
-        if isinstance(self.max_jumps, bool) or not isinstance(self.max_jumps, numbers.Integral) or self.max_jumps < 0:
-            raise ValueError(f"max_jumps must be a non-negative integer, got {self.max_jumps!r}")
-        if not float(self.state_bound) > 0:
-            raise ValueError(f"state_bound must be > 0, got {self.state_bound!r}")
+            object.__setattr__(self, "initial_potentials", potential_array(self.initial_potentials, len(pairs)))
+        object.__setattr__(self, "max_jumps", non_negative_int(self.max_jumps, "max_jumps"))
+        object.__setattr__(self, "state_bound", positive_bound(self.state_bound, "state_bound"))
         if self.window_start is not None:
             object.__setattr__(self, "window_start", finite_real(self.window_start, "window_start"))
         for name in SIGNALS:
@@ -97,12 +88,8 @@ class SweepBase:
         if self.disturbance_matrix is not None:
             if self.disturbance is None:
                 raise ValueError("disturbance_matrix given without a disturbance")
-            E = np.array(self.disturbance_matrix, dtype=float)
-            if E.ndim == 1 and E.size == plant.nstates:
-                E = E.reshape(-1, 1)
-            if E.ndim != 2 or E.shape[0] != plant.nstates or not np.all(np.isfinite(E)):
-                raise ValueError(f"disturbance_matrix must be a finite matrix with {plant.nstates} rows")
-            object.__setattr__(self, "disturbance_matrix", E)
+            object.__setattr__(self, "disturbance_matrix",
+                               rows_matrix(self.disturbance_matrix, plant.nstates, "disturbance_matrix"))
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **changes: Any) -> "SweepBase":
