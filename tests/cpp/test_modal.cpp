@@ -296,8 +296,9 @@ std::size_t expect_same_first_spikes(const System& s, const Eigen::VectorXd& x0,
     EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
     EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
   }
+  EXPECT_EQ(a.termination(), b.termination()) << trial;
+  EXPECT_EQ(a.spikes().size(), b.spikes().size()) << trial;
   if (a.termination() == Termination::TFinal) {
-    EXPECT_EQ(b.termination(), Termination::TFinal) << trial;
     EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + a.state().cwiseAbs().maxCoeff())) << trial;
   }
   return N;

@@ -381,15 +381,26 @@ TEST(RootsExp, TangentialTouchByATransient) {
     const LD s = i / 200000.0L;
     if (base.value(s) < vmin) vmin = base.value(s), smin = s;
   }
-  for (int it = 0; it < 200; ++it) {  // refine the minimum by ternary search around it
-    const LD lo = smin - 1e-5L, hi = smin + 1e-5L;
-    const LD m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
-    smin = base.value(m1) < base.value(m2) ? 0.5L * (lo + m2) : 0.5L * (m1 + hi);
+  {  // refine the minimum by ternary search on the grid's bracket around it
+    LD lo = smin - 1e-5L, hi = smin + 1e-5L;
+    for (int it = 0; it < 200; ++it) {
+      const LD m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+      if (base.value(m1) < base.value(m2))
+        hi = m2;
+      else
+        lo = m1;
+    }
+    smin = 0.5L * (lo + hi);
   }
   vmin = base.value(smin);
   const Mixed otouch{{static_cast<double>(0.05L - vmin), 0.1}, base.t};
   ASSERT_TRUE(otouch.engine(1.0, 1e-10, root));
-  EXPECT_NEAR(root, static_cast<double>(smin), 1e-4);
+  // As above: within an enclosure of 1e-10 anywhere within sqrt(2e-10 / f'') of the minimum
+  // qualifies; f'' there (about 430) by a central difference of the reference.
+  const LD hd = 1e-4L;
+  const LD f2 = (base.value(smin + hd) - 2 * base.value(smin) + base.value(smin - hd)) / (hd * hd);
+  ASSERT_GT(f2, 100.0L);
+  EXPECT_NEAR(root, static_cast<double>(smin), static_cast<double>(1.1L * std::sqrt(2e-10L / f2)));
   EXPECT_TRUE(genuine(otouch, root) || std::fabs(otouch.value(root)) < 1e-10L);
   const Mixed oabove{{static_cast<double>(0.05L - vmin) + 1e-8, 0.1}, base.t};
   EXPECT_FALSE(oabove.engine(1.0, 1e-10, root)) << root;

@@ -149,15 +149,16 @@ TEST(Simulator, DivergedStopsARunThatCannotBePulledBack) {
 
 TEST(Simulator, DivergedWaitsUntilTheStateOutgrowsThePotentials) {
   // |x| = 0.01 below alpha xi / delta = 0.05 * 0.09 / 0.1 = 0.045: the spike the potential is
-  // about to fire could still bring x back, so no proof yet; one spike later there is one.
-  const System s = scalar_system(3.0, 0.05, 0.1);
+  // about to fire could still bring x back, so no proof yet. Without a leak xi rises with x,
+  // and fires at x = 0.04 < 0.05; the kick leaves |x| = 0.01 and empty potentials: proved.
+  System s = scalar_system(3.0, 0.05, 0.1);
+  s.pairs[0].mu[0] = s.pairs[0].mu[1] = 0.0;
   Eigen::MatrixXd xi0(1, 2);
   xi0 << 0.09, 0.0;
   Simulator sim(s, Eigen::VectorXd::Constant(1, 0.01), xi0, opts(50.0));
   EXPECT_EQ(sim.advance_to(50.0), Termination::Diverged);
   EXPECT_GT(sim.time(), 0.0);
-  EXPECT_GE(sim.jumps(), 1);
-  EXPECT_LE(sim.jumps(), 3);
+  EXPECT_EQ(sim.jumps(), 1);
 }
 
 TEST(Simulator, DivergedNeverStopsARunTheKicksCanHold) {

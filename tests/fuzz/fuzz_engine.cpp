@@ -299,16 +299,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             if (!std::isfinite(v)) fail("sampled potential not finite", v, times[q]);
             if (v < -tol(d) || (times[q] > 0 && v > d + tol(d))) fail("sampled potential out of [0, delta]", v, d);
           }
-      // the end of the arc: the sampler's final state is the simulator's (unless the run ended
-      // on a jump at t_end, a known, reported sampler issue: no segment after the last jump)
-      const bool jump_at_end = sp.size() > 0 && sp.time.back() == t_end;
-      if (!jump_at_end) {
-        const Eigen::VectorXd x_end = sim.state();
-        for (Eigen::Index i = 0; i < n; ++i) {
-          const double a = smp.states(64, i), b = x_end[i];
-          if (!(std::abs(a - b) <= 1e-9 * (1.0 + std::abs(b))))
-            fail("sample_arc(t_end) != final state", a, b);
-        }
+      // the end of the arc, a jump at t_end included: the sampler's final state is the simulator's
+      const Eigen::VectorXd x_end = sim.state();
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const double a = smp.states(64, i), b = x_end[i];
+        if (!(std::abs(a - b) <= 1e-9 * (1.0 + std::abs(b))))
+          fail("sample_arc(t_end) != final state", a, b);
       }
     }
   } catch (const std::invalid_argument&) {
