@@ -132,7 +132,13 @@ def steady_window(run: Run, start: float | None = None, end: float | None = None
     """The steady-state window ``(t0, t1)``: by default from the run's metrics window
     (``window_start``, itself ``t_final / 2`` unless set) to the time reached; ``t1`` never
     exceeds ``t_end``."""
-    t0 = float(run.metrics["window_start"]) if start is None else float(start)
+    metrics = getattr(run, "metrics", None)
+    if start is not None:
+        t0 = float(start)
+    elif metrics is not None:
+        t0 = float(metrics["window_start"])
+    else:  # an arc without the engine's metrics (an oracle's): the engine's default window
+        t0 = 0.5 * float(getattr(run, "t_final", run.t_end))
     t1 = float(run.t_end) if end is None else min(float(end), float(run.t_end))
     return t0, t1
 
@@ -380,19 +386,20 @@ def figures(run: Run, window_start: float | None = None, window_end: float | Non
     """
     window = steady_window(run, window_start, window_end)
     t0, t1 = window
-    m = run.metrics
+    m = getattr(run, "metrics", None)
     t_end = float(run.t_end)
-    engine_window = t0 == float(m["window_start"]) and t1 == t_end
+    engine_window = m is not None and t0 == float(m["window_start"]) and t1 == t_end
     final_abs = float(np.max(np.abs(run.final_state), initial=0.0))
     reg = regime(run)
     kind = "settled" if reg.settled else str(reg).split(":")[0]
     name = getattr(run.termination, "name", str(run.termination))
     recorded = getattr(run, "recorded", True)
     if engine_window:
+        assert m is not None
         ub = window_bound(float(m["max_abs_x_window"]), final_abs, t_end, t0)
     else:
         ub = float(ultimate_bound(run, window).max())
-    if not recorded:
+    if not recorded and m is not None:
         return Figures(spikes=int(m["spikes"]), termination=name, t_end=t_end, window_start=t0, window_end=t1,
                        spikes_window=None, ultimate_bound=ub,
                        min_isi=no_data(float(m["min_isi"])), min_isi_window=no_data(float(m["min_isi_window"])),

@@ -272,7 +272,7 @@ def test_reference_paper_example_outside_region_still_converges():
     emp = th.empirical(r)
     # paper: first spike after ~0.005 s, converges to well inside 2 alpha = 1
     assert emp.first_spike == pytest.approx(0.005, rel=0.01)
-    assert emp.min_inter_spike < g.tau  # far outside the region the gaps are short
+    assert emp.min_isi < g.tau  # far outside the region the gaps are short
     assert emp.ultimate_bound < 0.5
     assert not cert.dwell_ok  # reported, but not a violation of the theorem
     assert not cert.violates_theorem
@@ -401,7 +401,10 @@ def test_engine_divergent_run_is_caught(ns):
     bound = 0.5 * 0.5 / 1.5
     g = th.guarantee(1.0, 0.5, 0.5, 10 * bound, rho=0.5, x0=5.0)
     assert [c.name for c in g.failed] == ["delta", "region"]
-    res = _simulate(ns, g, 20.0, state_bound=1e6)
+    # (the engine proves it at once: a = 1 against kicks of at most alpha / delta = 0.3 per
+    # unit of |x|; run on to the bound, the certificate shows the violation)
+    assert _simulate(ns, g, 20.0, state_bound=1e6).termination == ns.Termination.DIVERGED
+    res = _simulate(ns, g, 20.0, state_bound=1e6, stop_diverged=False)
     assert res.termination == ns.Termination.STATE_BOUND
     cert = th.certify(res, g)
     assert not cert.ok and not cert.state_ok
@@ -468,9 +471,9 @@ def test_engine_run_without_event_log_is_refused(ns):
     emp = th.empirical(res)  # falls back on the engine's metrics
     full = th.empirical(_simulate(ns, g, 5.0), steady_from=emp.steady_from)
     assert emp.n_spikes == full.n_spikes
-    assert emp.min_inter_spike == pytest.approx(full.min_inter_spike, rel=1e-12)
+    assert emp.min_isi == pytest.approx(full.min_isi, rel=1e-12)
     assert emp.ultimate_bound == pytest.approx(full.ultimate_bound, rel=1e-12)
-    assert emp.min_inter_spike_steady == pytest.approx(full.min_inter_spike_steady, rel=1e-12)
+    assert emp.min_isi_window == pytest.approx(full.min_isi_window, rel=1e-12)
 
 
 def test_incomplete_log_is_refused():

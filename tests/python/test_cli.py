@@ -83,8 +83,8 @@ def test_run_paper_json_matches_the_paper(tmp_path, capsys):
     assert s["window"] == [10.0, 20.0]
     # paper, section "Numerical example": ultimate bound 0.375, min inter-spike time 0.005 overall, 0.341 at steady state
     assert s["ultimate_bound"] == pytest.approx(0.375, abs=1e-3)
-    assert s["min_inter_spike_time"] == pytest.approx(0.005, abs=2e-4)
-    assert s["min_inter_spike_time_window"] == pytest.approx(0.341, abs=1e-3)
+    assert s["min_isi"] == pytest.approx(0.005, abs=2e-4)
+    assert s["min_isi_window"] == pytest.approx(0.341, abs=1e-3)
     assert out_rrd.exists() and out_rrd.stat().st_size > 10_000
 
 
@@ -104,8 +104,8 @@ def test_summary_agrees_with_result_summary():
     s = summarize(res, (10.0, 20.0))
     ref = res.summary(10.0)
     assert s["spikes"] == ref["spikes"]
-    assert s["min_inter_spike_time"] == pytest.approx(ref["min_isi"], rel=1e-12)
-    assert s["min_inter_spike_time_window"] == pytest.approx(ref["min_isi_window"], rel=1e-12)
+    assert s["min_isi"] == pytest.approx(ref["min_isi"], rel=1e-12)
+    assert s["min_isi_window"] == pytest.approx(ref["min_isi_window"], rel=1e-12)
     assert s["ultimate_bound"] == pytest.approx(ref["ultimate_bound"], rel=1e-9)
 
 
@@ -411,12 +411,15 @@ def test_serve_hosts_a_web_viewer(tmp_path):
         assert wait_port(grpc_port, 10), "gRPC port not open"
         with urllib.request.urlopen(f"http://127.0.0.1:{web_port}/", timeout=10) as r:
             assert r.status == 200
-        import time
-
-        time.sleep(1.0)  # let the run finish and reach the serving loop
+        seen = []  # the run finished and the serving loop began: it says so on stderr
+        while not any("press Ctrl-C to stop" in line for line in seen):
+            line = proc.stderr.readline()
+            assert line, "".join(seen)
+            seen.append(line)
     finally:
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=60)
+    err = "".join(seen) + err
     assert proc.returncode == 0, err
     assert f"http://localhost:{web_port}/?url=rerun+http://127.0.0.1:{grpc_port}/proxy" in err
     assert "ultimate bound" in out

@@ -452,20 +452,25 @@ def test_stiff_plant_matches_reference():
 
 
 def test_stiff_plant_long_run_cost_and_flow():
-    # 100 s of the stiff plant is ~2e6 steps; measured 0.9 s on one core (report: the cost is
-    # proportional to ||A|| t_final, ~0.45 us per step).  The flow after the last spike must
-    # be expm(A dt) of its post-jump state.
+    # The cost of a run is its steps, not its seconds: on the Taylor path a step is at most
+    # 1 / ||M||_inf (||A||_inf = 1e4 here), so 100 s take about 1e6 steps, plus a few per
+    # spike; the modal path takes the fast mode in closed form and needs a thousand times
+    # fewer. The flow after the last spike must be expm(A dt) of its post-jump state.
     from scipy.linalg import expm
 
-    t0 = time.perf_counter()
-    res = run(**STIFF, x0=[1.0, 2.0, -3.0], t_final=100.0)
-    elapsed = time.perf_counter() - t0
-    print(f"stiff plant, 100 s: {len(res.spikes)} spikes, {elapsed:.2f} s")
-    assert res.termination == ns.Termination.T_FINAL and len(res.spikes) > 500
-    assert elapsed < 20.0
-    tj = res.spikes.time[-1]
-    x_pred = expm(STIFF["A"] * (100.0 - tj)) @ res.spikes.state_after[-1]
-    np.testing.assert_allclose(res.final_state, x_pred, rtol=1e-9, atol=1e-12)
+    plant = ns.Plant(STIFF["A"], np.array(STIFF["B"], float), np.array(STIFF["C"], float))
+    p = STIFF["pairs"][0]
+    pair = ns.NeuronPair(alpha=p["alpha"], mu=p["mu"], delta=p["delta"])
+    norm = float(np.abs(STIFF["A"]).sum(axis=1).max())
+    for flow, most in (("taylor", 1.2 * 100.0 * norm), ("modal", 0.01 * 100.0 * norm)):
+        sim = ns.Simulator(plant, pair, 100.0, [1.0, 2.0, -3.0], flow=flow)
+        assert sim.advance_to(100.0) == ns.Termination.T_FINAL
+        res = sim.result()
+        assert len(res.spikes) > 500
+        assert sim.steps <= most + 4 * len(res.spikes), (flow, sim.steps)
+        tj = res.spikes.time[-1]
+        x_pred = expm(STIFF["A"] * (100.0 - tj)) @ res.spikes.state_after[-1]
+        np.testing.assert_allclose(res.final_state, x_pred, rtol=1e-9, atol=1e-12)
 
 
 JORDAN2 = dict(A=[[-0.5, 1.0], [0.0, -0.5]], B=[[0.0], [1.0]], C=[[1.0, 0.0]],

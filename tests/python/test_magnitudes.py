@@ -61,20 +61,21 @@ def _potential_invariants(res, pairs, samples=4001):
     """Potentials in [0, delta] along the flows, and each neuron integrating its own sign only."""
     t = np.linspace(0.0, res.t_end, samples)
     s = res.sample(t)
-    xi = np.asarray(s.potentials)
-    y = np.asarray(s.outputs)
+    xi = np.asarray(s.potentials)  # (K, 2, T): the time-series convention, time last
+    y = np.asarray(s.outputs)  # (p, T)
+    assert xi.shape == (len(pairs), 2, samples) and y.shape[1] == samples
     for k, p in enumerate(pairs):
         delta = np.broadcast_to(np.asarray(p.delta, dtype=float), (2,))
         for l in range(2):
-            v = xi[:, 2 * k + l] if xi.ndim == 2 else xi[:, k, l]
+            v = xi[k, l]
             assert np.all(v >= 0.0), f"pair {k} neuron {l + 1}: potential {v.min()} < 0"
             assert np.all(v <= delta[l] * (1 + 1e-12)), f"pair {k} neuron {l + 1} above its threshold"
             # A neuron rises only while its sign of y holds (leak alone never raises it).
             rising = np.diff(v) > 1e-14 * delta[l]
-            yo = y[1:, p.output]
+            yo = y[p.output, 1:]
             wrong = (yo < 0) if l == 0 else (yo > 0)
             # Allow the samples straddling a sign switch.
-            yo_prev = y[:-1, p.output]
+            yo_prev = y[p.output, :-1]
             straddle = np.sign(yo) != np.sign(yo_prev)
             assert not np.any(rising & wrong & ~straddle), f"pair {k} neuron {l + 1} integrated the wrong sign"
 

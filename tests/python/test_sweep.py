@@ -191,7 +191,8 @@ def test_diverging_runs_are_flagged():
     base = SweepBase(PLANT, ns.NeuronPair(0.5, 0.5, 0.1), initial_state=[20.0], t_final=20.0, state_bound=1e4)
     df = sweep(base, {"delta": [0.1, 5.0]})
     assert list(df["diverged"]) == [False, True]
-    assert df.loc[1, "termination"] == "STATE_BOUND"
+    assert df.loc[1, "termination"] == "DIVERGED"  # a = 1 against kicks of at most 0.5 / 5 per unit of |x|
+    assert df.loc[1, "t_end"] == 0.0 and df.loc[1, "spikes"] == 0
     assert np.isnan(df.loc[1, "ultimate_bound"])  # stopped before its window [10, 20]
 
 

@@ -370,8 +370,8 @@ def test_format_guarantee_paper_example():
         max_state=20.1,
         ultimate_bound=0.375,
         steady_from=5.0,
-        min_inter_spike=0.005,
-        min_inter_spike_steady=0.341,
+        min_isi=0.005,
+        min_isi_window=0.341,
         first_spike=0.005,
         n_spikes=63,
         t_end=10.0,
@@ -506,7 +506,7 @@ def test_scaling_by_simulation(ns, b, c):
     emp = th.empirical(rx)
     assert emp.max_state <= gx.region + gx.ultimate_bound
     assert emp.ultimate_bound <= gx.ultimate_bound
-    assert emp.min_inter_spike >= gx.tau
+    assert emp.min_isi >= gx.tau
 
 
 def test_design_guarantee_certifies_runs_from_its_whole_region():
