@@ -19,16 +19,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import missing_tool
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from neurospike import theory as th
 
-try:  # scipy is only needed by the reference solver
-    from scipy.optimize import brentq
-except ImportError:  # pragma: no cover
-    brentq = None
+from scipy.optimize import brentq  # a dependency of neurospike: no guard that could only skip
 
 
 # ---------------------------------------------------------------------------
@@ -44,8 +40,6 @@ def reference_run(a, b, c, alpha, mu, delta, x0, t_final, max_jumps=200_000):
     reset, or never charged).  A spike at xi = delta resets it and moves
     x by -b alpha (neuron 1, y > 0) or +b alpha (neuron 2, y < 0).
     """
-    if brentq is None:
-        missing_tool("scipy not available")
     t, x = 0.0, float(x0)
     times, neur, before, after, pb, pa = [], [], [], [], [], []
     while len(times) < max_jumps:

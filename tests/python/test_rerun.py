@@ -15,9 +15,10 @@ import pytest
 
 from conftest import missing_tool, need_module  # noqa: E402
 
-rr = need_module("rerun")
-pa = need_module("pyarrow")
-rrc = need_module("rerun.chunk")
+import rerun as rr  # noqa: E402  (a dependency of neurospike: no guard that could only skip)
+import rerun.chunk as rrc  # noqa: E402
+
+pa = need_module("pyarrow")  # the test extra's
 
 import neurospike as ns  # noqa: E402
 from neurospike.arc_sampling import SamplingOptions, sample_arc  # noqa: E402

@@ -12,7 +12,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import need_module
 
 from neurospike import theory as th
 
@@ -461,7 +460,7 @@ def test_guarantee_for_engine_types(ns):
 
 
 def test_guarantee_for_python_control(ns):
-    control = need_module("control")
+    import control  # a dependency of neurospike: no guard that could only skip
     g = th.guarantee_for(control.ss([[1.0]], [[2.0]], [[0.5]], [[0.0]]), ns.NeuronPair(0.5, 0.5, 0.1))
     assert g.b == 2.0 and g.c == 0.5 and close(g.rho, 0.3)
     with pytest.raises(th.NotApplicableError, match="D = 0"):

@@ -1,6 +1,7 @@
 """The real viewers: the headless native viewer and the web viewer (in headless Chromium) render
 recordings whose pixels are checked, and a viewer that goes away mid-run stops neither the run nor
-its file. Under CI=true a missing viewer, renderer or browser fails these tests (conftest.missing_tool).
+its file. The viewer comes with rerun-sdk, a dependency: one that fails to start fails the test. Under
+CI=true a missing renderer or browser fails them too (conftest.missing_tool).
 """
 
 from __future__ import annotations
@@ -16,11 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import missing_tool, need_module
 from viewers import chromium_until, free_port, headless_viewer, near, rerun_exe, rgb, stop, wait_port
 
-rr = need_module("rerun")
-rrc = need_module("rerun.chunk")
+import rerun as rr  # noqa: E402  (a dependency of neurospike: no guard that could only skip)
+import rerun.chunk as rrc  # noqa: E402
 
 import neurospike as ns  # noqa: E402
 from neurospike.scenarios import load_scenario  # noqa: E402
@@ -129,7 +129,7 @@ def _receiver(tmp_path: Path):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     if not wait_port(port, 30):
         stop(proc)
-        missing_tool("the rerun --save receiver did not start")
+        pytest.fail("the rerun --save receiver did not start")  # the SDK's own viewer: no tool to miss
     return proc, f"rerun+http://127.0.0.1:{port}/proxy", received
 
 

@@ -1,8 +1,9 @@
 """Real Rerun viewers for the tests: the headless native viewer, the web viewer in headless Chromium,
 and a gRPC receiver that a test can kill.
 
-Every helper calls :func:`conftest.missing_tool` when its program is not installed, so that a viewer
-test skips on a developer's machine and fails under CI=true.
+The rerun executable comes with rerun-sdk, a dependency of neurospike: a viewer that is missing or
+fails to start fails the test. Only what the machine may lack (a graphics adapter, chromium) goes
+through :func:`conftest.missing_tool`: skipped on a developer's machine, failed under CI=true.
 
 Why the native screenshot is deterministic: ``rerun --headless FILE --screenshot-to PNG`` takes its
 picture a fixed number of frames (10) after start-up, whatever has been loaded by then, and the
@@ -21,12 +22,14 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
 import numpy as np
+import pytest
 
 from conftest import missing_tool
 
@@ -51,9 +54,11 @@ def wait_port(port: int, timeout: float) -> bool:
 
 
 def rerun_exe() -> str:
-    exe = shutil.which("rerun")
+    # rerun-sdk, a dependency, installs it beside the interpreter: missing, the install is broken
+    beside = Path(sys.executable).with_name("rerun")
+    exe = str(beside) if beside.exists() else shutil.which("rerun")
     if exe is None:
-        missing_tool("rerun executable not on PATH")
+        pytest.fail("no rerun executable beside the interpreter or on PATH: a broken rerun-sdk install")
     return exe
 
 
@@ -83,7 +88,10 @@ def headless_viewer(tmp_path: Path, size: tuple[int, int] = WINDOW) -> Iterator[
                             stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         if not wait_port(port, 30) or proc.poll() is not None:
-            missing_tool(f"the headless Rerun viewer did not start: {(tmp_path / f'viewer-{port}.log').read_text()[-500:]}")
+            text = (tmp_path / f"viewer-{port}.log").read_text()[-500:]
+            if "adapter" in text.lower():  # no GPU or software renderer: a tool the machine lacks
+                missing_tool(f"no graphics adapter for the headless Rerun viewer: {text}")
+            pytest.fail(f"the headless Rerun viewer did not start: {text}")
         from rerun.experimental import ViewerClient
 
         yield HeadlessViewer(ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy"))
