@@ -65,7 +65,8 @@ class Run(Protocol):
 class HybridArc:
     """The arc on its hybrid time domain: start, both sides of every jump, end.
 
-    Rows are ordered by (t, j); each jump contributes (t_j, j-1) then (t_j, j).
+    Points are ordered by (t, j); each jump contributes (t_j, j-1) then (t_j, j). Time is the
+    last axis of every array (the array convention of :mod:`neurospike.result`).
 
     Attributes
     ----------

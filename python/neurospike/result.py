@@ -1,4 +1,19 @@
-"""Results of a simulation: the spike train, exact samples of the arc and the hybrid arc."""
+"""Results of a simulation: the spike train, exact samples of the arc and the hybrid arc.
+
+Array convention
+----------------
+One convention for every array neurospike returns, python-control's time-series convention
+(``control.timeresp``): a series over time has time as its **last** axis. So
+``TimeResponse.states`` is (n, T), ``outputs`` (p, T), ``potentials`` (K, 2, T), and
+``HybridArc`` likewise over its M points; ``time`` is (T,). ``states[i]`` is state i over time,
+``states[:, k]`` the whole state at ``time[k]``.
+
+A :class:`SpikeTrain` is not a time series but a table of events, one **row** per spike
+(deliberately, like the rows of a log or a DataFrame: ``state_before[j]`` is the state before
+spike j): ``state_before`` and ``state_after`` are (N, n), ``potentials_before`` and
+``potentials_after`` (N, K, 2); ``state_before.T`` is the (n, N) series of those points.
+Every docstring that gives a shape refers to this section.
+"""
 
 from __future__ import annotations
 
@@ -20,7 +35,8 @@ def _ro(a: np.ndarray) -> np.ndarray:
 
 
 class SpikeTrain:
-    """Every spike of a run, in order of occurrence (one entry per jump).
+    """Every spike of a run, in order of occurrence (one row per jump: see the array
+    convention of :mod:`neurospike.result`).
 
     Attributes
     ----------
@@ -102,7 +118,8 @@ class SpikeTrain:
 
 @dataclass(frozen=True, eq=False)
 class TimeResponse:
-    """Exact values of the arc at given times, in python-control's (channels, times) layout.
+    """Exact values of the arc at given times, in python-control's (channels, times) layout
+    (the array convention of :mod:`neurospike.result`).
 
     Attributes
     ----------
@@ -219,7 +236,8 @@ class SimulationResult:
         return self.flow_record
 
     def sample(self, timepts: Any) -> TimeResponse:
-        """Exact x, y, and potentials at ``timepts`` (within [0, t_end]).
+        """Exact x, y, and potentials at ``timepts`` (within [0, t_end]), as (channels, T)
+        arrays (the array convention of :mod:`neurospike.result`).
 
         At a jump instant the post-jump values are returned (the hybrid arc's last value at
         that t). Values are computed from the closed-form flow of the segment containing each
@@ -250,7 +268,8 @@ class SimulationResult:
                             noise=self.noise(t).T if self.noise is not None else None)
 
     def hybrid_arc(self) -> HybridArc:
-        """The arc at its start, on both sides of every jump and at its end."""
+        """The arc at its start, on both sides of every jump and at its end, as (channels, M)
+        arrays (the array convention of :mod:`neurospike.result`)."""
         self._record("hybrid_arc()")
         return hybrid_arc(self)
 

@@ -347,6 +347,8 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
     Returns
     -------
     SimulationResult
+        Its arrays follow the array convention of :mod:`neurospike.result`: time series
+        (channels, T), the spike train one row per spike.
 
     Raises
     ------

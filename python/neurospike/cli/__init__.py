@@ -1,14 +1,17 @@
 """The ``neurospike`` command line.
 
     neurospike run SCENARIO [--out FILE.rrd] [--spawn | --connect [URL] | --serve] [--plot FIG.png]
-                            [--samples-per-flow N] [--t-final T] [--max-jumps N] [--json] [--no-progress]
+                            [--samples-per-flow N] [--t-final T] [--max-jumps N] [--no-stop-diverged] [--json]
+                            [--no-progress]
     neurospike plot SCENARIO [SCENARIO ...] [-o FIG.png] [--zoom T0 T1] [--t-final T]
     neurospike list
     neurospike guarantee SCENARIO [--json]
     neurospike sweep SWEEP.toml ...          (see neurospike.cli.sweep)
 
 SCENARIO is a built-in name (``neurospike list``) or a TOML file (see :mod:`neurospike.scenarios`).
-User errors print one line on stderr and exit with status 2.
+User errors print one line on stderr and exit with status 2. ``run`` exits 4 when the run
+diverged (``DIVERGED``, ``STATE_BOUND``, ``NON_FINITE``) and 130 when Ctrl-C stopped it, every
+file it was writing valid up to the stop (docs/reference/cli.md has the table).
 """
 
 from __future__ import annotations

@@ -6,7 +6,6 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
-
 from ..neurons import NeuronPair
 from ..plant import as_plant
 from ..scenarios import Scenario
