@@ -160,8 +160,9 @@ class Metrics:
     Running summaries of a run, kept whatever `record` says (read-only).
     
     Also reads as a mapping of its field names (`metrics["spikes"]`, `keys()`, `dict(metrics)`).
-    The window maxima are taken at jump sides and the ends of the engine's steps with
-    t >= window_start.
+    max_abs_x_window is the sup of |x_i| of the arc over t >= window_start: jump sides, step ends
+    and each state's turning points inside the steps; max_abs_y_window is taken at jump sides and
+    step ends only.
     """
     def __contains__(self, name: str) -> bool:
         """
@@ -205,12 +206,12 @@ class Metrics:
     @property
     def max_abs_x_window(self) -> float:
         """
-        max |x_i| over t >= window_start.
+        sup |x_i| of the arc over t >= window_start (turning points included).
         """
     @property
     def max_abs_y_window(self) -> float:
         """
-        max |y_i| over t >= window_start.
+        max |y_i| over t >= window_start, at jump sides and step ends.
         """
     @property
     def min_isi(self) -> float:
