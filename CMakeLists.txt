@@ -26,6 +26,7 @@ add_library(neurospike_core STATIC
   cpp/src/flow_taylor.cpp
   cpp/src/flow_modal.cpp
   cpp/src/modal.cpp
+  cpp/src/monitor.cpp
   cpp/src/simulator.cpp
   cpp/src/sample.cpp
   cpp/src/batch.cpp

@@ -12,7 +12,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import need_module
 
 from neurospike import theory as th
 
@@ -370,8 +369,8 @@ def test_format_guarantee_paper_example():
         max_state=20.1,
         ultimate_bound=0.375,
         steady_from=5.0,
-        min_inter_spike=0.005,
-        min_inter_spike_steady=0.341,
+        min_isi=0.005,
+        min_isi_window=0.341,
         first_spike=0.005,
         n_spikes=63,
         t_end=10.0,
@@ -461,7 +460,7 @@ def test_guarantee_for_engine_types(ns):
 
 
 def test_guarantee_for_python_control(ns):
-    control = need_module("control")
+    import control  # a dependency of neurospike: no guard that could only skip
     g = th.guarantee_for(control.ss([[1.0]], [[2.0]], [[0.5]], [[0.0]]), ns.NeuronPair(0.5, 0.5, 0.1))
     assert g.b == 2.0 and g.c == 0.5 and close(g.rho, 0.3)
     with pytest.raises(th.NotApplicableError, match="D = 0"):
@@ -506,7 +505,7 @@ def test_scaling_by_simulation(ns, b, c):
     emp = th.empirical(rx)
     assert emp.max_state <= gx.region + gx.ultimate_bound
     assert emp.ultimate_bound <= gx.ultimate_bound
-    assert emp.min_inter_spike >= gx.tau
+    assert emp.min_isi >= gx.tau
 
 
 def test_design_guarantee_certifies_runs_from_its_whole_region():
