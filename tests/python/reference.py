@@ -44,6 +44,12 @@ How it works
   watched outputs are recomputed from the post-jump state, using the first
   non-zero time derivative ("the sign just after the instant").
 
+Independent flows, shared event rules: the input parsing, the firing rule,
+the sign rule, the certification tree (1)-(3) and the root are specified once
+in reference_events.py and shared with the grid-free oracles
+(reference_modal.py, reference_block.py); the flow (the grid, expm steps,
+Krylov series and the bounds B_j) is this module's own.
+
 Public functions: :func:`reference_spikes` (spike list) and
 :func:`reference_simulate` (spikes with states and potentials around each
 jump, plus the final state).
@@ -54,35 +60,12 @@ import math
 import mpmath
 from mpmath import mp, mpf
 
+import reference_events as ev
+from reference_events import TH as _TH
+from reference_events import Y as _Y
+from reference_events import to_mpf as _mpf
+
 __all__ = ["reference_spikes", "reference_simulate"]
-
-_TH = 0  # event function kind: potential reaches its threshold
-_Y = 1  # event function kind: watched measured output changes sign
-
-
-def _mpf(a):
-    if isinstance(a, (str, mpmath.mpf)):
-        return mpf(a)
-    if isinstance(a, int):
-        return mpf(a)
-    return mpf(float(a))
-
-
-def _matrix(X, name):
-    rows = [list(r) if hasattr(r, "__iter__") else [r] for r in X]
-    out = [[_mpf(a) for a in r] for r in rows]
-    if not out or any(len(r) != len(out[0]) for r in out):
-        raise ValueError(f"{name} must be a non-empty rectangular matrix")
-    return out
-
-
-def _pair2(val):
-    if hasattr(val, "__iter__") and not isinstance(val, str):
-        vals = list(val)
-        if len(vals) != 2:
-            raise ValueError("neuron parameters must be scalars or 2-tuples")
-        return _mpf(vals[0]), _mpf(vals[1])
-    return _mpf(val), _mpf(val)
 
 
 def _fdot(a, b):
@@ -173,6 +156,13 @@ class _PWL:
         return vals, slopes
 
 
+class _Func:
+    """An event function r.z - c with its rows r M^j (mpf) and |r M^j| (float)."""
+
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
 class _Pattern:
     """Everything that depends on the sign pattern of the watched outputs."""
 
@@ -180,42 +170,17 @@ class _Pattern:
 class _Sim:
     def __init__(self, A, B, C, pairs, x0, t_final, xi0, max_spikes, E, v, w,
                  hfac, t_start=0):
-        self.A = _matrix(A, "A")
-        self.B = _matrix(B, "B")
-        self.C = _matrix(C, "C")
-        n = len(self.A)
-        if len(self.A[0]) != n or len(self.B) != n or len(self.C[0]) != n:
-            raise ValueError("inconsistent plant dimensions")
-        self.n, self.m, self.p = n, len(self.B[0]), len(self.C)
-        self.pairs = []
-        for pr in pairs:
-            self.pairs.append(dict(alpha=_pair2(pr["alpha"]), mu=_pair2(pr["mu"]),
-                                   delta=_pair2(pr["delta"]),
-                                   output=int(pr.get("output", 0)),
-                                   input=int(pr.get("input", 0))))
-        self.K = len(self.pairs)
-        for pr in self.pairs:
-            if not (0 <= pr["output"] < self.p and 0 <= pr["input"] < self.m):
-                raise ValueError("pair output/input index out of range")
-        self.watched = sorted({pr["output"] for pr in self.pairs})
-        self.x0 = [_mpf(a) for a in x0]
-        if len(self.x0) != n:
-            raise ValueError("x0 has the wrong length")
-        if xi0 is None:
-            self.xi0 = [mpf(0)] * (2 * self.K)
-        else:
-            self.xi0 = [_mpf(a) for row in xi0 for a in row]
-            if len(self.xi0) != 2 * self.K:
-                raise ValueError("xi0 must be K x 2")
-        self.t_final = _mpf(t_final)
-        self.t_start = _mpf(t_start)
-        if self.t_final < self.t_start:
-            raise ValueError("t_final must be >= t_start")
-        self.max_spikes = max_spikes
+        pb = ev.Problem(A, B, C, pairs, x0, t_final, xi0, max_spikes, t_start)
+        self.A, self.B, self.C = pb.A, pb.B, pb.C
+        self.n, self.m, self.p, self.K = pb.n, pb.m, pb.p, pb.K
+        n = self.n
+        self.pairs, self.watched = pb.pairs, pb.watched
+        self.x0, self.xi0 = pb.x0, pb.xi0
+        self.t_final, self.t_start, self.max_spikes = pb.t_final, pb.t_start, pb.max_spikes
         self.v = _pwl(v) if v is not None else None
         self.w = _pwl(w) if w is not None else None
         if self.v is not None:
-            self.E = _matrix(E, "E") if E is not None else self.B
+            self.E = ev.matrix(E, "E") if E is not None else self.B
             if len(self.E) != n or len(self.E[0]) != self.v.nch:
                 raise ValueError("disturbance matrix / signal channel mismatch")
         if self.w is not None and self.w.nch not in (1, self.p):
@@ -339,11 +304,10 @@ class _Sim:
         rM = _rowmat(r, M)
         rM2 = _rowmat(rM, M)
         rM3 = _rowmat(rM2, M)
-        return dict(kind=kind, tag=tag, r=r, c=c, rM=rM, rM2=rM2,
-                    a1=[abs(float(a)) for a in rM],
-                    a2=[abs(float(a)) for a in rM2],
-                    a3=[abs(float(a)) for a in rM3],
-                    nz=[j for j, a in enumerate(r) if a])
+        return _Func(kind=kind, tag=tag, r=r, c=c, rows=(r, rM, rM2),
+                     abs_rows=([abs(float(a)) for a in rM], [abs(float(a)) for a in rM2],
+                               [abs(float(a)) for a in rM3]),
+                     nz=[j for j, a in enumerate(r) if a])
 
     def _signals_at(self, t, z):
         """Reset the signal states to the exact right values at time t."""
@@ -361,18 +325,10 @@ class _Sim:
 
     def _signs(self, z, any_pat):
         """Sign of each watched output just after the current instant."""
-        sigma = []
         za = [abs(float(a)) for a in z]
-        for o in self.watched:
-            s = 1
-            for r, ra in any_pat.yrows[o]:
-                val = _fdot(r, z)
-                scale = math.fsum(a * b for a, b in zip(ra, za))
-                if abs(val) > self.tol * scale and val != 0:
-                    s = 1 if val > 0 else -1
-                    break
-            sigma.append(s)
-        return tuple(sigma)
+        return tuple(ev.sign_after(((_fdot(r, z), math.fsum(a * b for a, b in zip(ra, za)))
+                                    for r, ra in any_pat.yrows[o]), self.tol)
+                     for o in self.watched)
 
     # ------------------------------------------------------- exact flow tools
     def _depth(self, pat, L):
@@ -422,145 +378,24 @@ class _Sim:
             acc = acc * s + c
         return acc
 
-    def _root(self, b, db, c, lo, hi):
-        """Unique root of sum b_i s^i - c on [lo, hi] (monotone, sign change)."""
-        f = lambda s: self._poly(b, s) - c
-        flo, fhi = f(lo), f(hi)
-        if flo == 0:
-            return lo
-        if fhi == 0:
-            return hi
-        if (flo > 0) == (fhi > 0):
-            # bracket only broken by rounding: endpoint with the smaller |f|
-            return lo if abs(flo) < abs(fhi) else hi
-        if flo > 0:
-            lo, hi = hi, lo  # orient: f(lo) < 0 < f(hi)
-        xtol = abs(hi - lo) * mpf(10) ** (-(mp.dps - 2))
-        x = (lo + hi) / 2
-        dxold = abs(hi - lo)
-        dx = dxold
-        fx = f(x)
-        dfx = self._poly(db, x)
-        for _ in range(400):
-            if (((x - hi) * dfx - fx) * ((x - lo) * dfx - fx) > 0
-                    or abs(2 * fx) > abs(dxold * dfx)):
-                dxold = dx
-                dx = (hi - lo) / 2
-                x = lo + dx
-            else:
-                dxold = dx
-                dx = fx / dfx
-                x = x - dx
-            if abs(dx) < xtol:
-                return x
-            fx = f(x)
-            dfx = self._poly(db, x)
-            if fx < 0:
-                lo = x
-            elif fx > 0:
-                hi = x
-            else:
-                return x
-        return x
-
     # ------------------------------------------------------- event detection
     def _analyze(self, pat, za, zb, L, depth=0):
         """First event in [0, L] of the flow from za (zb = z(L)).
 
         Returns (s, z(s)) or None.  Every event function is certified on the
-        step (see the module docstring) or the step is halved.
+        step (reference_events.first_event) or the step is halved.
         """
-        az = [abs(float(a)) for a in za]
-        wb = _fmatvec(pat.Psi, az)  # bounds |z(s)| element-wise on the step
-        Lf = float(L)
-        best = None
-        kry = []  # Krylov vectors at za, computed on demand
-
-        def krylov():
-            if not kry:
-                kry.append(self._krylov(pat, za, L))
-            return kry[0]
-
-        for F in pat.funcs:
-            r, c, th = F["r"], F["c"], F["kind"] == _TH
-            f0 = _fdot([r[j] for j in F["nz"]], [za[j] for j in F["nz"]]) - c
-            B1 = math.fsum(a * b for a, b in zip(F["a1"], wb))
-            if f0 < 0 and -float(f0) > Lf * B1 * (1 + 1e-9) + 1e-300:
-                continue  # (1): f stays negative on the whole step
-            tol = self.tol * max(1, abs(c))
-            if th and f0 >= -tol:
-                # potential at its threshold at the grid point itself (touch
-                # exactly at the end of the previous step)
-                best = mpf(0)
-                continue
-            if not th and B1 == 0.0 and abs(f0) <= tol:
-                continue  # output identically zero on this step
-            cand = None
-            d1 = _fdot(F["rM"], za)
-            B2 = math.fsum(a * b for a, b in zip(F["a2"], wb))
-            if abs(float(d1)) > Lf * B2 * (1 + 1e-9) + 1e-300:
-                # (2): f strictly monotone on the step
-                if d1 > 0:
-                    cand = self._reach_increasing(F, krylov, zb, mpf(0), L, tol)
-            else:
-                d2 = _fdot(F["rM2"], za)
-                B3 = math.fsum(a * b for a, b in zip(F["a3"], wb))
-                if not abs(float(d2)) > Lf * B3 * (1 + 1e-9) + 1e-300:
-                    return self._bisect_step(pat, za, zb, L, depth, krylov)
-                # (3): f' strictly monotone, at most one interior extremum
-                d1L = _fdot(F["rM"], zb)
-                if d2 > 0:  # convex
-                    if d1L > 0:
-                        lo = mpf(0)
-                        if d1 < 0:  # minimum inside, f decreasing before it
-                            us = krylov()
-                            lo = self._root(self._coeffs(us, r, 1),
-                                            self._coeffs(us, r, 2), 0, mpf(0), L)
-                        cand = self._reach_increasing(F, krylov, zb, lo, L, tol)
-                else:  # concave
-                    if d1 > 0:
-                        if d1L >= 0:
-                            cand = self._reach_increasing(F, krylov, zb, mpf(0),
-                                                          L, tol)
-                        else:  # maximum inside: the tangential case
-                            self.stats["extremum_checks"] += 1
-                            us = krylov()
-                            db = self._coeffs(us, r, 1)
-                            smax = self._root(db, self._coeffs(us, r, 2), 0,
-                                              mpf(0), L)
-                            b = self._coeffs(us, r, 0)
-                            fmax = self._poly(b, smax) - c
-                            if fmax >= 0 and (th or fmax > tol):
-                                cand = self._root(b, db, c, mpf(0), smax)
-                            elif th and fmax >= -tol:
-                                cand = smax  # touching the threshold fires
-            if cand is not None and (best is None or cand < best):
-                best = cand
+        step = _GridStep(self, pat, za, zb, L)
+        best = ev.first_event(step, pat.funcs, mpf(0), L, self.tol, self.stats)
+        if best is ev.UNCERTIFIED:
+            return self._bisect_step(pat, za, zb, L, depth, step.krylov)
         if best is None:
             return None
         if best == 0:
             return best, list(za)
         if best == L:
             return best, list(zb)
-        return best, self._series_state(krylov(), best)
-
-    def _reach_increasing(self, F, krylov, zb, lo, L, tol):
-        """f increasing on [lo, L]: the time it reaches 0, if it does."""
-        r, c = F["r"], F["c"]
-        fL = _fdot(r, zb) - c
-        if F["kind"] == _TH:
-            if fL >= 0:
-                us = krylov()
-                return self._root(self._coeffs(us, r, 0), self._coeffs(us, r, 1),
-                                  c, lo, L)
-            if fL >= -tol:
-                return L
-            return None
-        if fL > tol:
-            us = krylov()
-            return self._root(self._coeffs(us, r, 0), self._coeffs(us, r, 1),
-                              c, lo, L)
-        return None
+        return best, self._series_state(step.krylov(), best)
 
     def _bisect_step(self, pat, za, zb, L, depth, krylov):
         if depth > 60:
@@ -643,31 +478,67 @@ class _Sim:
         return spikes
 
     def _jumps(self, t, z, spikes):
-        """Apply every jump enabled at this instant (pair order, 1 before 2)."""
+        """Apply every jump enabled at this instant (reference_events.firing)."""
         n = self.n
-        firing = []
-        for k, pr in enumerate(self.pairs):
-            for l in (1, 2):
-                d = pr["delta"][l - 1]
-                if z[self._ix(k, l)] - d >= -self.tol * max(1, abs(d)):
-                    firing.append((k, l))
-        for k, l in firing:
+        xi = z[self.i_xi:self.i_xi + 2 * self.K]
+        for k, l in ev.firing(self.pairs, xi, self.tol):
             pr = self.pairs[k]
             before = list(z)
-            a = pr["alpha"][l - 1]
+            u = ev.kick_sign(l) * pr["alpha"][l - 1]
             col = pr["input"]
-            sgn = -1 if l == 1 else 1
             for i in range(n):
-                z[i] = z[i] + sgn * a * self.B[i][col]
+                z[i] = z[i] + u * self.B[i][col]
             z[self._ix(k, l)] = mpf(0)
-            spikes.append(dict(
-                time=t, pair=k, neuron=l, input=sgn * a,
-                state_before=before[:n], state_after=list(z[:n]),
-                potentials_before=self._pots(before),
-                potentials_after=self._pots(z)))
+            spikes.append(ev.spike_record(t, k, l, u, before[:n], list(z[:n]),
+                                          self._pots(before), self._pots(z)))
 
     def _pots(self, z):
         return [[z[self._ix(k, 1)], z[self._ix(k, 2)]] for k in range(self.K)]
+
+
+class _GridStep:
+    """One grid step [0, L] of a flow piece, as reference_events.first_event reads
+    it: values at the ends from the states, inside from the Krylov series, and
+    the float bounds |r M^j| expm(|M| L) |z| with their margins."""
+
+    def __init__(self, sim, pat, za, zb, L):
+        self.sim, self.za, self.zb, self.L = sim, za, zb, L
+        self.wb = _fmatvec(pat.Psi, [abs(float(a)) for a in za])  # bounds |z(s)|
+        self.pat = pat
+        self._kry = None
+        self._coef = {}
+
+    def krylov(self):
+        if self._kry is None:
+            self._kry = self.sim._krylov(self.pat, self.za, self.L)
+        return self._kry
+
+    def val(self, F, m, s):
+        c = F.c if m == 0 else 0
+        if s == 0:
+            if m == 0:  # the event function's sparsity: most rows are one potential
+                return _fdot([F.r[j] for j in F.nz], [self.za[j] for j in F.nz]) - c, 0
+            return _fdot(F.rows[m], self.za), 0
+        if s == self.L and m < 2:
+            return _fdot(F.rows[m], self.zb) - c, 0
+        return self.sim._poly(self._coeffs(F, m), s) - c, 0
+
+    def _coeffs(self, F, m):
+        key = (id(F), m)
+        b = self._coef.get(key)
+        if b is None:
+            b = self._coef[key] = self.sim._coeffs(self.krylov(), F.r, m)
+        return b
+
+    def bound(self, F, m):
+        B = math.fsum(a * b for a, b in zip(F.abs_rows[m - 1], self.wb))
+        return mpf(B * (1 + 1e-9) + 1e-300)
+
+    def root(self, F, m, lo, hi):
+        c = F.c if m == 0 else 0
+        b, db = self._coeffs(F, m), self._coeffs(F, m + 1)
+        poly = self.sim._poly
+        return ev.root(lambda s: poly(b, s) - c, lambda s: poly(db, s), lo, hi)
 
 
 def reference_simulate(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None,

@@ -1,7 +1,9 @@
 """Independent high-precision reference for diagonalisable plants (modal mpmath oracle).
 
-A second oracle, independent of ``reference.py`` and of neurospike: it does not
-import either and does not use numpy.  It simulates the same hybrid closed loop
+A second oracle, independent of neurospike, with a flow independent of
+``reference.py``'s: independent flows, shared event rules (reference_events.py:
+input parsing, the firing rule, the certification tree and the root).  It does
+not use numpy.  It simulates the same hybrid closed loop
 (plant x' = A x, outputs y = C x, K neuron pairs with leaky potentials and
 threshold jumps), without disturbance or noise signals, for plants whose A is
 diagonalisable.  Its cost does not depend on the stiffness of A: there is no
@@ -60,34 +62,11 @@ signals E, v, w and the grid factor hfac.
 import mpmath
 from mpmath import mp, mpc, mpf
 
+import reference_events as ev
+from reference_events import TH as _TH
+from reference_events import Y as _Y
+
 __all__ = ["reference_spikes", "reference_simulate"]
-
-_TH = 0  # event function kind: potential reaches its threshold
-_Y = 1  # event function kind: watched output changes sign
-_UNCERTIFIED = object()
-
-
-def _mpf(a):
-    if isinstance(a, (str, mpmath.mpf, int)):
-        return mpf(a)
-    return mpf(float(a))
-
-
-def _matrix(X, name):
-    rows = [list(r) if hasattr(r, "__iter__") else [r] for r in X]
-    out = [[_mpf(a) for a in r] for r in rows]
-    if not out or any(len(r) != len(out[0]) for r in out):
-        raise ValueError(f"{name} must be a non-empty rectangular matrix")
-    return out
-
-
-def _pair2(val):
-    if hasattr(val, "__iter__") and not isinstance(val, str):
-        vals = list(val)
-        if len(vals) != 2:
-            raise ValueError("neuron parameters must be scalars or 2-tuples")
-        return _mpf(vals[0]), _mpf(vals[1])
-    return _mpf(val), _mpf(val)
 
 
 def _modes(A, dps):
@@ -153,39 +132,12 @@ class _Func:
 
 
 class _Sim:
-    def __init__(self, A, B, C, pairs, x0, t_final, xi0, max_spikes, t_start, dps):
-        self.A = _matrix(A, "A")
-        self.B = _matrix(B, "B")
-        self.C = _matrix(C, "C")
-        n = len(self.A)
-        if len(self.A[0]) != n or len(self.B) != n or len(self.C[0]) != n:
-            raise ValueError("inconsistent plant dimensions")
-        self.n, self.m, self.p = n, len(self.B[0]), len(self.C)
-        self.pairs = []
-        for pr in pairs:
-            self.pairs.append(dict(alpha=_pair2(pr["alpha"]), mu=_pair2(pr["mu"]),
-                                   delta=_pair2(pr["delta"]),
-                                   output=int(pr.get("output", 0)),
-                                   input=int(pr.get("input", 0))))
-        self.K = len(self.pairs)
-        for pr in self.pairs:
-            if not (0 <= pr["output"] < self.p and 0 <= pr["input"] < self.m):
-                raise ValueError("pair output/input index out of range")
-        self.watched = sorted({pr["output"] for pr in self.pairs})
-        self.x0 = [_mpf(a) for a in x0]
-        if len(self.x0) != n:
-            raise ValueError("x0 has the wrong length")
-        if xi0 is None:
-            self.xi0 = [mpf(0)] * (2 * self.K)
-        else:
-            self.xi0 = [_mpf(a) for row in xi0 for a in row]
-            if len(self.xi0) != 2 * self.K:
-                raise ValueError("xi0 must be K x 2")
-        self.t_final = _mpf(t_final)
-        self.t_start = _mpf(t_start)
-        if self.t_final < self.t_start:
-            raise ValueError("t_final must be >= t_start")
-        self.max_spikes = max_spikes
+    def __init__(self, problem, dps):
+        self.problem = pb = problem
+        self.A, self.B, self.C = pb.A, pb.B, pb.C
+        self.n, self.m, self.p, self.K = pb.n, pb.m, pb.p, pb.K
+        self.pairs, self.watched = pb.pairs, pb.watched
+        n = self.n
         self.tol = mpf(10) ** (-(dps - 10))
         self.eps = mpf(10) ** (-(dps - 6))  # rounding margin of evaluated sums
         self.margin = 1 + mpf(10) ** (-(dps - 12))  # relative margin of the bounds
@@ -228,7 +180,7 @@ class _Sim:
                           pieces=0, evaluations=0)
 
     # ------------------------------------------------------------ modal tools
-    def _x(self, z):
+    def state(self, z):
         return [mpmath.fsum(self.V[i][j] * z[j] for j in range(self.n)).real
                 for i in range(self.n)]
 
@@ -270,7 +222,7 @@ class _Sim:
         return acc * self.margin
 
     # ---------------------------------------------------------- the flow piece
-    def _piece(self, z, xi, sigma):
+    def piece(self, z, xi, sigma):
         """Event functions of the flow from (z, xi) with output signs sigma."""
         sig = dict(zip(self.watched, sigma))
         funcs = []
@@ -303,158 +255,31 @@ class _Sim:
             funcs.append(_Func(_Y, o, mpf(0), terms))
         return funcs
 
-    def _signs(self, z):
+    def signs(self, z):
         """Sign of each watched output just after the current instant."""
         sigma = []
         for o in self.watched:
             c = [self.W[o][j] * z[j] for j in range(self.n)]
-            s = 1
-            lp = [mpc(1)] * self.n
-            for _ in range(self.n + 1):
-                terms = [cj * p for cj, p in zip(c, lp)]
-                val = mpmath.fsum(terms).real
-                scale = mpmath.fsum(abs(t) for t in terms)
-                if abs(val) > self.tol * scale and val != 0:
-                    s = 1 if val > 0 else -1
-                    break
-                lp = [p * lj for p, lj in zip(lp, self.lam)]
-            sigma.append(s)
+            sigma.append(ev.sign_after(self._derivatives(c), self.tol))
         return tuple(sigma)
 
+    def _derivatives(self, c):
+        """(y^(m)(0), scale) for m = 0 .. n of y(s) = Re sum_j c_j e^{lambda_j s}."""
+        lp = [mpc(1)] * self.n
+        for _ in range(self.n + 1):
+            terms = [cj * p for cj, p in zip(c, lp)]
+            yield mpmath.fsum(terms).real, mpmath.fsum(abs(t) for t in terms)
+            lp = [p * lj for p, lj in zip(lp, self.lam)]
+
     # -------------------------------------------------------- event detection
-    def _step(self, funcs, a, b):
-        """First event in [a, b], None, or _UNCERTIFIED (then halve the step)."""
-        L = b - a
-        ea, eb = self._ex(a), self._ex(b)
-        mx = [max(abs(u), abs(v)) for u, v in zip(ea, eb)]
-        best = None
-        for F in funcs:
-            th = F.kind == _TH
-            f0, e0 = self._val(F, 0, a, ea)
-            B1 = self._bound(F, 1, b, mx)
-            if f0 < 0 and -f0 > L * B1 + e0:
-                continue  # (1): f stays negative on the whole step
-            tol = self.tol * max(1, abs(F.c))
-            if th and f0 >= -tol:
-                best = a  # potential at its threshold at the step start
-                continue
-            if not th and f0 + L * B1 + e0 <= tol:
-                continue  # output within tol of zero at most: no sign change
-            cand = None
-            d1, e1 = self._val(F, 1, a, ea)
-            B2 = self._bound(F, 2, b, mx)
-            if abs(d1) > L * B2 + e1:
-                # (2): f strictly monotone on the step
-                if d1 > 0:
-                    cand = self._reach_increasing(F, a, b, eb, tol)
-            else:
-                d2, e2 = self._val(F, 2, a, ea)
-                B3 = self._bound(F, 3, b, mx)
-                if not abs(d2) > L * B3 + e2:
-                    return _UNCERTIFIED
-                # (3): f' strictly monotone, at most one interior extremum
-                d1L = self._val(F, 1, b, eb)[0]
-                if d2 > 0:  # convex
-                    if d1L > 0:
-                        lo = a
-                        if d1 < 0:  # minimum inside, f decreasing before it
-                            lo = self._root(F, 1, a, b)
-                        cand = self._reach_increasing(F, lo, b, eb, tol)
-                else:  # concave
-                    if d1 > 0:
-                        if d1L >= 0:
-                            cand = self._reach_increasing(F, a, b, eb, tol)
-                        else:  # maximum inside: the tangential case
-                            self.stats["extremum_checks"] += 1
-                            smax = self._root(F, 1, a, b)
-                            fmax = self._val(F, 0, smax, self._ex(smax))[0]
-                            if fmax >= 0 and (th or fmax > tol):
-                                cand = self._root(F, 0, a, smax)
-                            elif th and fmax >= -tol:
-                                cand = smax  # touching the threshold fires
-            if cand is not None and (best is None or cand < best):
-                best = cand
-        return best
-
-    def _reach_increasing(self, F, lo, b, eb, tol):
-        """f increasing on [lo, b]: the time it reaches 0, if it does."""
-        fL = self._val(F, 0, b, eb)[0]
-        if F.kind == _TH:
-            if fL >= 0:
-                return self._root(F, 0, lo, b)
-            if fL >= -tol:
-                return b
-            return None
-        if fL > tol:
-            return self._root(F, 0, lo, b)
-        return None
-
-    def _root(self, F, m, lo, hi):
-        """Unique root of f^(m) on [lo, hi] (monotone there, sign change)."""
-        f = lambda s: self._val(F, m, s, self._ex(s))[0]
-        df = lambda s: self._val(F, m + 1, s, self._ex(s))[0]
-        flo, fhi = f(lo), f(hi)
-        if flo == 0:
-            return lo
-        if fhi == 0:
-            return hi
-        if (flo > 0) == (fhi > 0):
-            # bracket only broken by rounding: endpoint with the smaller |f|
-            return lo if abs(flo) < abs(fhi) else hi
-        if flo > 0:
-            lo, hi = hi, lo  # orient: f(lo) < 0 < f(hi)
-        xtol = abs(hi - lo) * mpf(10) ** (-(mp.dps - 2))
-        x = (lo + hi) / 2
-        dxold = abs(hi - lo)
-        dx = dxold
-        fx, dfx = f(x), df(x)
-        for _ in range(400):
-            if (((x - hi) * dfx - fx) * ((x - lo) * dfx - fx) > 0
-                    or abs(2 * fx) > abs(dxold * dfx)):
-                dxold = dx
-                dx = (hi - lo) / 2
-                x = lo + dx
-            else:
-                dxold = dx
-                dx = fx / dfx
-                x = x - dx
-            if abs(dx) < xtol:
-                return x
-            fx, dfx = f(x), df(x)
-            if fx < 0:
-                lo = x
-            elif fx > 0:
-                hi = x
-            else:
-                return x
-        return x
-
-    def _walk(self, funcs, S):
+    def walk(self, funcs, S):
         """First event of the piece in [0, S]: its offset s, or None."""
-        L = min(S, 1 / (max(abs(b) for b in self.expo) + 1))
-        a = mpf(0)
-        floor = S * mpf(2) ** -400 if S > 0 else mpf(0)
-        halved = False
-        while a < S:
-            b = min(a + L, S)
-            self.stats["steps"] += 1
-            ev = self._step(funcs, a, b)
-            if ev is _UNCERTIFIED:
-                self.stats["halvings"] += 1
-                L = (b - a) / 2
-                halved = True
-                if L <= floor:
-                    raise RuntimeError(f"reference_modal: cannot certify a flow step at s={a}")
-                continue
-            if ev is not None:
-                return ev
-            # grow geometrically, but not right after a halving (it would fail again)
-            L = (b - a) if halved else 2 * (b - a)
-            halved = False
-            a = b
-        return None
+        L0 = min(S, 1 / (max(abs(b) for b in self.expo) + 1))
+        return ev.walk(lambda a, b: ev.first_event(_Step(self, a, b), funcs, a, b,
+                                                   self.tol, self.stats),
+                       S, L0, self.stats, "reference_modal")
 
-    def _advance(self, z, funcs, s):
+    def advance(self, z, funcs, s):
         """State (z, xi) at offset s of the piece."""
         ez = [mpmath.exp(lj * s) for lj in self.lam]
         ex = self._ex(s)
@@ -463,89 +288,64 @@ class _Sim:
         return zs, xi
 
     # ------------------------------------------------------------- main loop
-    def run(self):
+    def run(self, timepts=()):
         n = self.n
-        z = [mpmath.fsum(self.Vi[j][i] * self.x0[i] for i in range(n)) for j in range(n)]
-        xi = list(self.xi0)
-        t = self.t_start
-        tf = self.t_final
-        spikes = []
-        maxs = self.max_spikes
-        stalls = 0
-        sigma_prev = None
-        while True:
-            nspk = len(spikes)
-            self._jumps(t, z, xi, spikes)
-            if maxs is not None and len(spikes) >= maxs:
-                del spikes[maxs:]
-                break
-            if t >= tf:
-                break
-            sigma = self._signs(z)
-            if sigma_prev is not None and sigma != sigma_prev:
-                self.stats["sign_switches"] += 1
-            sigma_prev = sigma
-            self.stats["pieces"] += 1
-            self._excache.clear()
-            funcs = self._piece(z, xi, sigma)
-            S = tf - t
-            s = self._walk(funcs, S)
-            if s is None:
-                z, xi = self._advance(z, funcs, S)
-                t = tf
-                continue
-            if s == 0 and len(spikes) == nspk:
-                stalls += 1
-                if stalls > 5:
-                    raise RuntimeError(f"reference_modal: no progress at t={t}")
-            else:
-                stalls = 0
-            z, xi = self._advance(z, funcs, s)
-            t = min(t + s, tf)
-        self.final_time = t
-        self.final_z = z
-        self.final_xi = xi
+        x0 = self.problem.x0
+        self.z0 = [mpmath.fsum(self.Vi[j][i] * x0[i] for i in range(n)) for j in range(n)]
+        spikes, self.final_time, self.final_z, self.final_xi, self.samples = \
+            ev.run_pieces(self, "reference_modal", timepts)
         return spikes
 
-    def _jumps(self, t, z, xi, spikes):
-        """Apply every jump enabled at this instant (pair order, 1 before 2)."""
-        firing = []
-        for k, pr in enumerate(self.pairs):
-            for l in (1, 2):
-                d = pr["delta"][l - 1]
-                if xi[2 * k + l - 1] - d >= -self.tol * max(1, abs(d)):
-                    firing.append((k, l))
-        for k, l in firing:
+    def jumps(self, t, z, xi, spikes):
+        """Apply every jump enabled at this instant (reference_events.firing)."""
+        for k, l in ev.firing(self.pairs, xi, self.tol):
             pr = self.pairs[k]
-            x_before, p_before = self._x(z), self._pots(xi)
-            a = pr["alpha"][l - 1]
-            sgn = -1 if l == 1 else 1
+            x_before, p_before = self.state(z), ev.potentials(xi, self.K)
+            u = ev.kick_sign(l) * pr["alpha"][l - 1]
             kick = self.Bm[pr["input"]]
             for j in range(self.n):
-                z[j] = z[j] + sgn * a * kick[j]
+                z[j] = z[j] + u * kick[j]
             xi[2 * k + l - 1] = mpf(0)
-            spikes.append(dict(
-                time=t, pair=k, neuron=l, input=sgn * a,
-                state_before=x_before, state_after=self._x(z),
-                potentials_before=p_before, potentials_after=self._pots(xi)))
+            spikes.append(ev.spike_record(t, k, l, u, x_before, self.state(z), p_before,
+                                          ev.potentials(xi, self.K)))
 
-    def _pots(self, xi):
-        return [[xi[2 * k], xi[2 * k + 1]] for k in range(self.K)]
+
+class _Step:
+    """The flow of one piece on the step [a, b], as reference_events.first_event reads it."""
+
+    def __init__(self, sim, a, b):
+        self.sim = sim
+        ea, eb = sim._ex(a), sim._ex(b)
+        self.b = b
+        self.mx = [max(abs(u), abs(v)) for u, v in zip(ea, eb)]
+
+    def val(self, F, m, s):
+        return self.sim._val(F, m, s, self.sim._ex(s))
+
+    def bound(self, F, m):
+        return self.sim._bound(F, m, self.b, self.mx)
+
+    def root(self, F, m, lo, hi):
+        return ev.root(lambda s: self.val(F, m, s)[0], lambda s: self.val(F, m + 1, s)[0],
+                       lo, hi)
 
 
 def reference_simulate(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None,
-                       dps=40, t_start=0):
+                       dps=40, t_start=0, timepts=()):
     """Reference simulation of a diagonalisable plant with mpmath (no grid).
 
     Parameters are those of :func:`reference_spikes`; ``t_start`` starts the
-    run at that time (x0 and xi0 are the state there).
+    run at that time (x0 and xi0 are the state there); ``timepts`` are times
+    in [t_start, t_final] at which the closed-form flow is sampled.
 
     Returns a dict with ``spikes`` (list of dicts with keys time, pair, neuron,
     input, state_before, state_after, potentials_before, potentials_after; all
     numbers mpf), ``t_end``, ``final_state``, ``final_potentials``,
     ``eigenvalues`` (mpc) and ``stats`` (counts of walk steps, step halvings,
     interior-extremum checks, flow pieces, sign switches of the watched
-    outputs and event-function evaluations).
+    outputs and event-function evaluations), and ``samples``: (t, state,
+    K x 2 potentials) at each of the sorted ``timepts`` up to t_end, the
+    values after the jumps at a jump instant.
 
     Raises ValueError for a defective or ill-conditioned A, or a mode nearly
     (but not exactly) resonant with a leak (lambda_j + mu tiny).
@@ -553,12 +353,13 @@ def reference_simulate(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None
     if dps < 30:
         raise ValueError("dps must be >= 30")
     with mp.workdps(dps):
-        sim = _Sim(A, B, C, pairs, x0, t_final, xi0, max_spikes, t_start, dps)
-        spikes = sim.run()
+        pb = ev.Problem(A, B, C, pairs, x0, t_final, xi0, max_spikes, t_start)
+        sim = _Sim(pb, dps)
+        spikes = sim.run(timepts)
         return dict(spikes=spikes, t_end=sim.final_time,
-                    final_state=sim._x(sim.final_z),
-                    final_potentials=sim._pots(sim.final_xi),
-                    eigenvalues=list(sim.lam), stats=sim.stats)
+                    final_state=sim.state(sim.final_z),
+                    final_potentials=ev.potentials(sim.final_xi, sim.K),
+                    eigenvalues=list(sim.lam), stats=sim.stats, samples=sim.samples)
 
 
 def reference_spikes(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None,

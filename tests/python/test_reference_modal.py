@@ -19,6 +19,7 @@ import pytest
 from mpmath import mp, mpf
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import reference_events  # noqa: E402
 import reference_modal  # noqa: E402
 from reference import reference_simulate  # noqa: E402
 from reference_modal import reference_simulate as modal_simulate  # noqa: E402
@@ -288,10 +289,11 @@ def test_near_resonance_is_rejected():
 
 
 def test_independent_of_neurospike_and_numpy():
-    with open(reference_modal.__file__) as fh:
-        src = fh.read()
-    for mod in ("neurospike", "numpy", "reference"):
-        assert f"import {mod}" not in src and f"from {mod}" not in src
+    # independent flows, shared event rules: the oracles import reference_events only
+    for path in (reference_modal.__file__, reference_events.__file__):
+        with open(path) as fh:
+            imports = {ln.split()[1] for ln in fh if ln.startswith(("import ", "from "))}
+        assert imports <= {"mpmath", "math", "reference_events"}, (path, imports)
 
 
 def test_tangential_approach_just_below_threshold_fires():
