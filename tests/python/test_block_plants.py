@@ -1,0 +1,187 @@
+"""The engine on plants outside the well-conditioned diagonalisable class -- Jordan blocks
+(the double integrator behind a fast actuator), clusters of close eigenvalues, widely spread
+fast modes -- against the block oracle (reference_block.py, checked against closed forms and
+the other oracles in test_reference_block.py).
+
+Each case is held to the bar every plant must reach: spike times within 1e-12 x t_final of
+the oracle, the same neurons in the same order, and sampled potentials never above their
+threshold by more than the rounding of delta. A case today's engine misses is marked
+xfail(strict=True) with what is wrong, measured: it turns into a failure the day the engine
+is fixed, so that the mark is removed then. Costs are counted in steps, never timed."""
+
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+import neurospike as ns
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from reference_block import reference_simulate as block_simulate  # noqa: E402
+
+PAIR = ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.005)
+NEAR_PAIR = ns.NeuronPair(alpha=0.2, mu=0.5, delta=0.04)
+
+
+def double_integrator(pole):
+    """Position, velocity, actuator state: a Jordan block at 0 behind an actuator pole at
+    -pole (unit DC gain); the output mixes position and velocity (a PD-like loop)."""
+    A = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -pole]]
+    return ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 1.0, 0.0]])
+
+
+def near_defective(sep):
+    """Eigenvalues -1 and -1 - sep of a triangular A: cond(V) about 2 / sep."""
+    return ns.Plant([[-1.0, 1.0], [0.0, -1.0 - sep]], [[0.0], [1.0]], [[1.0, 0.0]])
+
+
+def spring_chain(pole):
+    """Two unit masses, unit springs (wall-m1-m2), force on m1 through an actuator pole."""
+    A = [[0.0, 1.0, 0.0, 0.0, 0.0],
+         [-2.0, 0.0, 1.0, 0.0, 1.0],
+         [0.0, 0.0, 0.0, 1.0, 0.0],
+         [1.0, 0.0, -1.0, 0.0, 0.0],
+         [0.0, 0.0, 0.0, 0.0, -pole]]
+    return ns.Plant(A, [[0.0], [0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0, 0.0]])
+
+
+def spread_modes(seed=1):
+    """Eigenvalues 1, -1, -1e5, -1e7 in random orthogonal coordinates, collocated B, C."""
+    rng = np.random.default_rng(seed)
+    q, r = np.linalg.qr(rng.standard_normal((4, 4)))
+    Q = q * np.sign(np.diag(r))
+    B = rng.standard_normal((4, 1))
+    B /= np.linalg.norm(B)
+    return ns.Plant(Q @ np.diag([1.0, -1.0, -1e5, -1e7]) @ Q.T, B, B.T)
+
+
+def as_dicts(pair):
+    return [dict(alpha=tuple(pair.alpha), mu=tuple(pair.mu), delta=tuple(pair.delta),
+                 output=pair.output, input=pair.input)]
+
+
+def oracle(plant, pair, x0, t_final, count, timepts=()):
+    return block_simulate(plant.A.tolist(), plant.B.tolist(), plant.C.tolist(), as_dicts(pair),
+                          [float(a) for a in x0], t_final, max_spikes=count, timepts=timepts)
+
+
+def spike_time_error(res, ref):
+    """Worst spike-time error, after checking that the same neurons fire in the same order."""
+    spikes = ref["spikes"]
+    assert len(res.spikes) == len(spikes) > 0
+    assert [(int(p), int(l)) for p, l in zip(res.spikes.pair, res.spikes.neuron)] == \
+        [(s["pair"], s["neuron"]) for s in spikes]
+    return float(np.abs(res.spikes.time - np.array([float(s["time"]) for s in spikes])).max())
+
+
+def overshoot(res, pair, per_gap=8):
+    """Worst excess of a sampled potential over its threshold, in units of delta: the arc
+    sampled inside every inter-spike interval and just before each spike."""
+    t = np.concatenate([[0.0], res.spikes.time, [res.t_end]])
+    pts = [np.linspace(a, b, per_gap + 2)[1:-1] for a, b in zip(t[:-1], t[1:]) if b > a]
+    pts.append(np.nextafter(res.spikes.time[res.spikes.time > 0], -np.inf))
+    s = res.sample(np.unique(np.concatenate(pts)))
+    delta = np.asarray(pair.delta, float)
+    return float(((s.potentials - delta[None, :, None]) / delta[None, :, None]).max())
+
+
+# the rounding of delta: a few ulps of the threshold
+ROUNDING = 8 * np.finfo(float).eps
+
+CASES = {
+    # name: (plant, pair, x0, t_final, flow, count)
+    "double_integrator_1e3": (double_integrator(1e3), PAIR, [1.0, 0.0, 0.0], 1.0, "auto", None),
+    "double_integrator_1e4": (double_integrator(1e4), PAIR, [1.0, 0.0, 0.0], 1.0, "auto", None),
+    # the Taylor path needs about 1e5 steps per spike here: 6 spikes are enough
+    "double_integrator_1e6": (double_integrator(1e6), PAIR, [1.0, 0.0, 0.0], 1.0, "auto", 6),
+    "near_defective_3e-4_modal": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
+    "near_defective_3e-4_taylor": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
+    "near_defective_5e-4_modal": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
+    "near_defective_5e-4_taylor": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
+    "spring_chain_1e6": (spring_chain(1e6), PAIR, [1.0, 0.0, 0.5, 0.0, 0.0], 2.0, "auto", None),
+    "spread_1e5_1e7_modal": (spread_modes(), PAIR, [2.0] * 4, 4.0, "modal", 20),
+    "spread_1e5_1e7_taylor": (spread_modes(), PAIR, [2.0] * 4, 4.0, "taylor", 20),
+}
+
+# Measured on today's engine (the figures of each reason); strict, so that a fix shows.
+MODAL_CLUSTER = ("the modal path on a near-defective pair: its eigenvector basis (cond(V) = "
+                 "{cond}) costs the spike times {err} against the oracle, above 6e-12 = "
+                 "1e-12 x t_final (the Taylor path: {taylor})")
+TIME_XFAIL = {
+    "near_defective_3e-4_modal": MODAL_CLUSTER.format(cond="6.7e3", err="3.4e-11", taylor="2.7e-15"),
+    "near_defective_5e-4_modal": MODAL_CLUSTER.format(cond="4.0e3", err="2.7e-11", taylor="8.0e-15"),
+}
+TAYLOR_SAMPLING = ("res.sample() on the Taylor path reads potentials {over} x delta above the "
+                   "threshold just before a spike (the rounding of delta is 1.8e-15 x delta)")
+OVERSHOOT_XFAIL = {
+    "double_integrator_1e4": TAYLOR_SAMPLING.format(over="1.8e-13"),
+    "double_integrator_1e6": TAYLOR_SAMPLING.format(over="9.5e-14"),
+    "spread_1e5_1e7_taylor": TAYLOR_SAMPLING.format(over="1.0e-13"),
+    "near_defective_3e-4_modal": ("res.sample() on the modal path of a near-defective pair reads "
+                                  "potentials 2.2e-12 x delta above the threshold"),
+    "near_defective_5e-4_modal": ("res.sample() on the modal path of a near-defective pair reads "
+                                  "potentials 2.4e-12 x delta above the threshold"),
+}
+
+
+def _cases(xfails):
+    return [pytest.param(name, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
+                                                       reason=xfails[name]))
+            if name in xfails else name for name in CASES]
+
+
+def _limit(count):
+    return {} if count is None else dict(max_jumps=count)
+
+
+def _run(name):
+    plant, pair, x0, t_final, flow, count = CASES[name]
+    res = ns.simulate(plant, pair, t_final, x0, flow=flow, **_limit(count))
+    return res, pair, x0, t_final
+
+
+@pytest.mark.parametrize("name", _cases(TIME_XFAIL))
+def test_spike_times_match_the_block_oracle(name):
+    res, pair, x0, t_final = _run(name)
+    assert len(res.spikes) >= 6
+    ref = oracle(CASES[name][0], pair, x0, t_final, len(res.spikes))
+    assert spike_time_error(res, ref) <= 1e-12 * t_final
+
+
+@pytest.mark.parametrize("name", _cases(OVERSHOOT_XFAIL))
+def test_sampled_potentials_never_exceed_their_threshold(name):
+    res, pair, _, _ = _run(name)
+    assert len(res.spikes) >= 6
+    assert overshoot(res, pair) <= ROUNDING
+
+
+def test_the_flows_taken():
+    """What each case exercises: the defective plants cannot take the modal path, the near-
+    defective pairs pass its conditioning gate, the spring chain is diagonalisable."""
+    flows = {name: ns.Simulator(plant, pair, t_final, x0, flow=flow).flow
+             for name, (plant, pair, x0, t_final, flow, _) in CASES.items()}
+    assert all(flows[f"double_integrator_{p}"] == "taylor" for p in ("1e3", "1e4", "1e6"))
+    assert flows["near_defective_3e-4_modal"] == flows["near_defective_5e-4_modal"] == "modal"
+    assert flows["spring_chain_1e6"] == "modal"
+    with pytest.raises(ValueError, match="diagonalisable"):
+        ns.simulate(double_integrator(1e3), PAIR, 1.0, [1.0, 0.0, 0.0], flow="modal")
+
+
+def _steps_per_spike(name):
+    plant, pair, x0, t_final, flow, count = CASES[name]
+    sim = ns.Simulator(plant, pair, t_final, x0, flow=flow, **_limit(count))
+    sim.advance_to(t_final)
+    assert sim.jumps >= 6
+    return sim.steps / sim.jumps
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="the double integrator takes the Taylor path, whose step "
+                   "follows the actuator pole: 72, 716 and 9,294 steps per spike at -1e3, -1e4, "
+                   "-1e6 against 2 for the spring chain behind -1e6 on the modal path")
+def test_double_integrator_costs_what_a_diagonalisable_plant_costs():
+    chain = _steps_per_spike("spring_chain_1e6")
+    costs = [_steps_per_spike(f"double_integrator_{p}") for p in ("1e3", "1e4", "1e6")]
+    assert max(costs) <= 3 * min(costs)
+    assert max(costs) <= 3 * max(chain, 1.0)
