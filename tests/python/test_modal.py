@@ -7,6 +7,7 @@ are for tools/bench_scale.py."""
 import os
 import sys
 
+import mpmath
 import numpy as np
 import pytest
 
@@ -14,6 +15,7 @@ import neurospike as ns
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from reference import reference_spikes  # noqa: E402
+from reference_modal import reference_simulate as modal_reference_simulate  # noqa: E402
 from reference_modal import reference_spikes as modal_reference_spikes  # noqa: E402
 
 PAIR = ns.NeuronPair(alpha=0.2, mu=0.5, delta=0.05)
@@ -139,9 +141,35 @@ def test_modal_and_taylor_paths_agree_on_a_large_plant():
     b = ns.simulate(plant, pair, 4.0, x0, flow="modal")
     assert len(a.spikes) == len(b.spikes) > 10
     assert np.abs(a.spikes.time - b.spikes.time).max() < 1e-11
-    # Sampling the modal run's arc gives its recorded states back (post-jump at spike times).
-    s = b.sample(b.spikes.time[:5])
-    assert np.abs(s.states.T - b.spikes.state_after[:5]).max() < 1e-12
+
+
+def test_modal_sampling_between_events_matches_the_oracle():
+    """res.sample() of a modal run inside its inter-spike intervals -- at midpoints, and 1e-7
+    and 1e-6 after each kick, where the -1e6 mode is still e^-0.1 and e^-1 of its kick --
+    against the modal oracle's closed-form state and potentials at those times. Each time is
+    taken at the same offset after the oracle's own spike: the state moves at 2e5 per unit
+    time there, so the ulp of a spike time alone would be a 2e-11 error."""
+    plant, x0, count = stiff(1e6), 2.0 * np.ones(4), 12
+    res = ns.simulate(plant, PAIR, 3.0, x0, flow="modal", max_jumps=count)
+    args = (plant.A.tolist(), plant.B.tolist(), plant.C.tolist(), as_dicts([PAIR]), list(x0), 3.0)
+    ref_times = [s["time"] for s in modal_reference_simulate(*args, max_spikes=count)["spikes"]]
+    t = res.spikes.time
+    assert len(t) == len(ref_times) == count
+    pts = np.unique(np.concatenate([[t[0] / 2], (t[:-1] + t[1:]) / 2, t[:-1] + 1e-7, t[:-1] + 1e-6]))
+    k = np.searchsorted(t, pts, side="right") - 1
+    with mpmath.workdps(40):
+        at = [mpmath.mpf(p) if i < 0 else mpmath.mpf(p) - mpmath.mpf(t[i]) + ref_times[i] for p, i in zip(pts, k)]
+    ref = modal_reference_simulate(*args, max_spikes=count, timepts=at)["samples"]
+    assert len(ref) == len(pts) == 3 * (count - 1) + 1
+    s = res.sample(pts)
+    x_ref = np.array([[float(a) for a in x] for _, x, _ in ref])
+    xi_ref = np.array([[[float(a) for a in row] for row in xi] for _, _, xi in ref])
+    # the first kick's fast transient is really sampled: from 1e-7 to 1e-6 after it, the -1e6
+    # mode moves the state by more than 1e-3
+    assert np.abs(x_ref[2] - x_ref[1]).max() > 1e-3
+    err = np.abs(s.states.T - x_ref).max()
+    assert err <= 1e-14, err
+    assert np.abs(np.moveaxis(s.potentials, -1, 0) - xi_ref).max() <= 1e-15
 
 
 def test_twin_pairs_fire_together_in_pair_order():
