@@ -166,21 +166,8 @@ def _blocks(A, dps, gap):
         D = [[R[i][j] if any(s0 <= i < s1 and s0 <= j < s1 for s0, s1 in spans) else mpc(0)
               for j in range(n)] for i in range(n)]
         Vm = mpmath.matrix(Q) * mpmath.matrix(Y)
-        try:
-            Vim = mpmath.inverse(Vm)
-        except ZeroDivisionError:
-            raise ValueError("reference_block: singular block basis")
-        cond = mpmath.mnorm(Vm, 1) * mpmath.mnorm(Vim, 1)
-        if not mpmath.isfinite(cond) or cond > mpf(10) ** ((dps - 10) // 3):
-            raise ValueError(
-                f"reference_block: clusters too close to decouple (cond(V) = "
-                f"{mpmath.nstr(cond, 3)} at dps={dps}); raise cluster or dps")
-        Dm = mpmath.matrix(D)
-        res = mpmath.mnorm(M * Vm - Vm * Dm, 1) / (max(mpmath.mnorm(M, 1), mpf(1))
-                                                    * mpmath.mnorm(Vm, 1))
-        if res > mpf(10) ** (-(dps + 5)):
-            raise ValueError(f"reference_block: inaccurate block decomposition "
-                             f"(relative residual {mpmath.nstr(res, 3)})")
+        Vim = ev.checked_inverse(M, Vm, mpmath.matrix(D), dps, "reference_block",
+                                 "clusters too close to decouple; raise cluster or dps")
         out = ([[mpc(Vm[i, j]) for j in range(n)] for i in range(n)],
                [[mpc(Vim[i, j]) for j in range(n)] for i in range(n)],
                [tuple(sp) for sp in spans], D)
@@ -298,7 +285,9 @@ class _Func:
         self.terms = [t for t in terms if t[2] != 0 or t[3] != 0]
 
 
-class _Sim:
+class _Sim(ev.CoordinateLoop):
+    name = "reference_block"
+
     def __init__(self, problem, dps, cluster):
         self.problem = pb = problem
         self.n, self.K, self.pairs, self.watched = pb.n, pb.K, pb.pairs, pb.watched
@@ -471,29 +460,8 @@ class _Sim:
         xi = [self._val(F, 0, s)[0] + F.c for F in funcs if F.kind == _TH]
         return zs, xi
 
-    # ------------------------------------------------------------- main loop
-    def run(self, timepts=()):
-        n, x0 = self.n, self.problem.x0
-        self.z0 = [mpmath.fsum(self.Vi[j][i] * x0[i] for i in range(n)) for j in range(n)]
-        spikes, self.final_time, self.final_z, self.final_xi, self.samples = \
-            ev.run_pieces(self, "reference_block", timepts)
-        return spikes
 
-    def jumps(self, t, z, xi, spikes):
-        """Apply every jump enabled at this instant (reference_events.firing)."""
-        for k, l in ev.firing(self.pairs, xi, self.tol):
-            pr = self.pairs[k]
-            x_before, p_before = self.state(z), ev.potentials(xi, self.K)
-            u = ev.kick_sign(l) * pr["alpha"][l - 1]
-            kick = self.Bm[pr["input"]]
-            for j in range(self.n):
-                z[j] = z[j] + u * kick[j]
-            xi[2 * k + l - 1] = mpf(0)
-            spikes.append(ev.spike_record(t, k, l, u, x_before, self.state(z), p_before,
-                                          ev.potentials(xi, self.K)))
-
-
-class _Step:
+class _Step(ev.StepRoots):
     """The flow of one piece on the step [a, b], as reference_events.first_event reads it."""
 
     def __init__(self, sim, a, b):
@@ -506,10 +474,6 @@ class _Step:
 
     def bound(self, F, m):
         return self.sim._bound(F, m, self.b, self.emax)
-
-    def root(self, F, m, lo, hi):
-        return ev.root(lambda s: self.val(F, m, s)[0], lambda s: self.val(F, m + 1, s)[0],
-                       lo, hi)
 
 
 def reference_simulate(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None,

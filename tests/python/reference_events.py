@@ -114,6 +114,25 @@ class Problem:
         self.max_spikes = max_spikes
 
 
+def checked_inverse(M, V, D, dps, name, what):
+    """V^-1 of a basis with M = V D V^-1, refused (ValueError naming ``what``, the
+    oracle's reason) unless cond(V) <= 10^((dps-10)/3) and the relative residual
+    ||M V - V D|| / (max(||M||, 1) ||V||) <= 10^-(dps+5): the acceptance rule of the
+    decompositions behind the grid-free flows."""
+    try:
+        Vi = mpmath.inverse(V)
+    except ZeroDivisionError:
+        raise ValueError(f"{name}: {what} (singular basis)")
+    cond = mpmath.mnorm(V, 1) * mpmath.mnorm(Vi, 1)
+    if not mpmath.isfinite(cond) or cond > mpf(10) ** ((dps - 10) // 3):
+        raise ValueError(f"{name}: {what} (cond(V) = {mpmath.nstr(cond, 3)} at dps={dps})")
+    res = mpmath.mnorm(M * V - V * D, 1) / (max(mpmath.mnorm(M, 1), mpf(1)) * mpmath.mnorm(V, 1))
+    if res > mpf(10) ** (-(dps + 5)):
+        raise ValueError(f"{name}: inaccurate decomposition (relative residual "
+                         f"{mpmath.nstr(res, 3)})")
+    return Vi
+
+
 # ----------------------------------------------------------- the firing rule
 def firing(pairs, xi, tol):
     """(k, l) of every neuron at/above its threshold, in firing order."""
@@ -296,6 +315,42 @@ def walk(check, S, L, stats, name):
         halved = False
         a = b
     return None
+
+
+class StepRoots:
+    """The root of a step view from its own ``val``: Newton on f^(m) with f^(m+1)."""
+
+    def root(self, F, m, lo, hi):
+        return root(lambda s: self.val(F, m, s)[0], lambda s: self.val(F, m + 1, s)[0], lo, hi)
+
+
+class CoordinateLoop:
+    """The event loop and the jumps of an oracle whose state is z = Vi x, x = Re V z.
+
+    A subclass sets problem, pairs, K, n, tol, V, Vi, Bm (the kick columns Vi B[:, i]),
+    stats and a ``name``, and provides state, signs, piece, walk and advance
+    (see :func:`run_pieces`).
+    """
+
+    def run(self, timepts=()):
+        n, x0 = self.n, self.problem.x0
+        self.z0 = [mpmath.fsum(self.Vi[j][i] * x0[i] for i in range(n)) for j in range(n)]
+        spikes, self.final_time, self.final_z, self.final_xi, self.samples = \
+            run_pieces(self, self.name, timepts)
+        return spikes
+
+    def jumps(self, t, z, xi, spikes):
+        """Apply every jump enabled at this instant (:func:`firing`)."""
+        for k, l in firing(self.pairs, xi, self.tol):
+            pr = self.pairs[k]
+            x_before, p_before = self.state(z), potentials(xi, self.K)
+            u = kick_sign(l) * pr["alpha"][l - 1]
+            kick = self.Bm[pr["input"]]
+            for j in range(self.n):
+                z[j] = z[j] + u * kick[j]
+            xi[2 * k + l - 1] = mpf(0)
+            spikes.append(spike_record(t, k, l, u, x_before, self.state(z), p_before,
+                                       potentials(xi, self.K)))
 
 
 def run_pieces(sim, name, timepts=()):

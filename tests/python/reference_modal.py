@@ -90,22 +90,9 @@ def _modes(A, dps):
                 raise ValueError("reference_modal: A is defective (zero eigenvector)")
             for i in range(n):
                 V[i, j] = mpc(ER[i, j]) / nrm
-        try:
-            Vi = mpmath.inverse(V)
-        except ZeroDivisionError:
-            raise ValueError("reference_modal: A is defective (singular eigenvector matrix)")
-        cond = mpmath.mnorm(V, 1) * mpmath.mnorm(Vi, 1)
-        if not mpmath.isfinite(cond) or cond > mpf(10) ** ((dps - 10) // 3):
-            raise ValueError(
-                f"reference_modal: A is defective or ill-conditioned for "
-                f"diagonalisation (cond(V) = {mpmath.nstr(cond, 3)} at dps={dps}); "
-                f"raise dps or use reference.py")
-        R = M * V - V * mpmath.diag(lam)
-        scale = max(mpmath.mnorm(M, 1), mpf(1)) * mpmath.mnorm(V, 1)
-        res = mpmath.mnorm(R, 1) / scale
-        if res > mpf(10) ** (-(dps + 5)):
-            raise ValueError(f"reference_modal: inaccurate eigen-decomposition "
-                             f"(relative residual {mpmath.nstr(res, 3)})")
+        Vi = ev.checked_inverse(M, V, mpmath.diag(lam), dps, "reference_modal",
+                                "A is defective or ill-conditioned for diagonalisation; "
+                                "raise dps or use reference.py")
         I = mpmath.eye(n)
         if mpmath.mnorm(Vi * V - I, 1) > mpf(10) ** (-(dps + 5)):
             raise ValueError("reference_modal: inaccurate inverse of the eigenvector matrix")
@@ -131,7 +118,9 @@ class _Func:
         self.acoef = [abs(a) for a in self.coef]
 
 
-class _Sim:
+class _Sim(ev.CoordinateLoop):
+    name = "reference_modal"
+
     def __init__(self, problem, dps):
         self.problem = pb = problem
         self.A, self.B, self.C = pb.A, pb.B, pb.C
@@ -287,30 +276,8 @@ class _Sim:
         xi = [self._val(F, 0, s, ex)[0] + F.c for F in funcs if F.kind == _TH]
         return zs, xi
 
-    # ------------------------------------------------------------- main loop
-    def run(self, timepts=()):
-        n = self.n
-        x0 = self.problem.x0
-        self.z0 = [mpmath.fsum(self.Vi[j][i] * x0[i] for i in range(n)) for j in range(n)]
-        spikes, self.final_time, self.final_z, self.final_xi, self.samples = \
-            ev.run_pieces(self, "reference_modal", timepts)
-        return spikes
 
-    def jumps(self, t, z, xi, spikes):
-        """Apply every jump enabled at this instant (reference_events.firing)."""
-        for k, l in ev.firing(self.pairs, xi, self.tol):
-            pr = self.pairs[k]
-            x_before, p_before = self.state(z), ev.potentials(xi, self.K)
-            u = ev.kick_sign(l) * pr["alpha"][l - 1]
-            kick = self.Bm[pr["input"]]
-            for j in range(self.n):
-                z[j] = z[j] + u * kick[j]
-            xi[2 * k + l - 1] = mpf(0)
-            spikes.append(ev.spike_record(t, k, l, u, x_before, self.state(z), p_before,
-                                          ev.potentials(xi, self.K)))
-
-
-class _Step:
+class _Step(ev.StepRoots):
     """The flow of one piece on the step [a, b], as reference_events.first_event reads it."""
 
     def __init__(self, sim, a, b):
@@ -324,10 +291,6 @@ class _Step:
 
     def bound(self, F, m):
         return self.sim._bound(F, m, self.b, self.mx)
-
-    def root(self, F, m, lo, hi):
-        return ev.root(lambda s: self.val(F, m, s)[0], lambda s: self.val(F, m + 1, s)[0],
-                       lo, hi)
 
 
 def reference_simulate(A, B, C, pairs, x0, t_final, *, xi0=None, max_spikes=None,

@@ -106,7 +106,7 @@ CASES = {
 }
 
 # Measured on today's engine (the figures of each reason); strict, so that a fix shows.
-MODAL_CLUSTER = ("the modal path on a near-defective pair: its eigenvector basis (cond(V) = "
+MODAL_CLUSTER = ("the modal path on a near-defective pair: its eigenvector basis (cond(V) about "
                  "{cond}) costs the spike times {err} against the oracle, above 6e-12 = "
                  "1e-12 x t_final (the Taylor path: {taylor})")
 TIME_XFAIL = {

@@ -1,7 +1,10 @@
 """Tests of the modal mpmath oracle (tests/python/reference_modal.py).
 
 The modal oracle evaluates the flow of a diagonalisable plant in closed form
-(no grid), so stiff plants cost no more than soft ones.  It is checked against
+(no grid), so stiff plants cost no more than soft ones.  Its flow is
+independent of reference.py's; the event rules are shared
+(reference_events.py), so agreement checks the flows, and the rules are
+checked against closed forms.  It is checked against
 the grid oracle reference.py where that one is affordable, against closed
 forms, and, on a stiff plant that reference.py cannot afford (eigenvalues
 down to -1e6), against an independent propagation with mpmath.expm.  None of
@@ -12,7 +15,6 @@ import math
 import os
 import random
 import sys
-import time
 
 import mpmath
 import pytest
@@ -226,12 +228,11 @@ def _expm_check(A, B, C, pr, x0, spikes):
 
 def test_stiff_plant_1e6_spread():
     A, B, C = stiff_plant([1.0, -1.0, -1e3, -1e6])
-    t0 = time.perf_counter()
     res = modal_simulate(A, B, C, STIFF_PAIR, STIFF_X0, 3.0, max_spikes=20)
-    elapsed = time.perf_counter() - t0
     spikes = res["spikes"]
     assert len(spikes) == 20
-    assert elapsed < 30
+    # the geometric walk: about 17 steps per spike (a grid at the -1e6 scale: 1e5)
+    assert res["stats"]["steps"] < 30 * len(spikes)
     assert all((s["pair"], s["neuron"]) == (0, 1) for s in spikes)
     assert res["stats"]["sign_switches"] == 0
     # the fast mode really is there
@@ -247,10 +248,9 @@ def test_stiff_plant_full_run_with_sign_switches():
     # the whole run to t_final: the output changes sign near the end, and a
     # complex fast pair (-1e5 +/- 1e5 i) is as cheap as a real fast mode
     A, B, C = stiff_plant([1.0, -1.0, -1e3, -1e6])
-    t0 = time.perf_counter()
     res = modal_simulate(A, B, C, STIFF_PAIR, STIFF_X0, 3.0)
-    assert time.perf_counter() - t0 < 30
     assert len(res["spikes"]) >= 20 and res["stats"]["sign_switches"] >= 1
+    assert res["stats"]["steps"] < 30 * len(res["spikes"])
     assert res["t_end"] == 3
     rng = random.Random(3)
     Q = _orthogonal(4, rng)
