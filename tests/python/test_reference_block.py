@@ -21,7 +21,7 @@ import reference_block  # noqa: E402
 from reference import reference_simulate as grid_simulate  # noqa: E402
 from reference_block import reference_simulate as block_simulate  # noqa: E402
 from reference_modal import reference_simulate as modal_simulate  # noqa: E402
-from test_reference_modal import _agree, _expm_check  # noqa: E402
+from test_reference_modal import STIFF_PAIR, STIFF_X0, _agree, _expm_check, stiff_plant  # noqa: E402
 
 TIGHT = mpf(10) ** -30  # block oracle vs closed forms
 
@@ -196,6 +196,17 @@ def test_stiff_double_integrator_against_expm():
     assert res["stats"]["sign_switches"] == 0
     assert res["stats"]["steps"] < 400  # the geometric walk: no grid at the fast scale
     assert _expm_check(A, B, C, pr, [1.0, 0.0, 0.0], res["spikes"]) < TIGHT
+
+
+def test_stiff_diagonalisable_plant_agrees_with_the_modal_oracle():
+    # eigenvalues 1, -1, -1e3, -1e6: every block of size one, the modal oracle's flow from a
+    # Schur form instead of eigenvectors, and as cheap
+    A, B, C = stiff_plant([1.0, -1.0, -1e3, -1e6])
+    mod = modal_simulate(A, B, C, STIFF_PAIR, STIFF_X0, 3.0, max_spikes=12)
+    blk = block_simulate(A, B, C, STIFF_PAIR, STIFF_X0, 3.0, max_spikes=12)
+    assert [len(b) for b in blk["blocks"]] == [1, 1, 1, 1]
+    _agree(mod, blk, 12)
+    assert blk["stats"]["steps"] <= 2 * mod["stats"]["steps"]
 
 
 def test_samples_follow_the_closed_form():
