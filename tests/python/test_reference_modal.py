@@ -1,7 +1,10 @@
 """Tests of the modal mpmath oracle (tests/python/reference_modal.py).
 
 The modal oracle evaluates the flow of a diagonalisable plant in closed form
-(no grid), so stiff plants cost no more than soft ones.  It is checked against
+(no grid), so stiff plants cost no more than soft ones.  Its flow is
+independent of reference.py's; the event rules are shared
+(reference_events.py), so agreement checks the flows, and the rules are
+checked against closed forms.  It is checked against
 the grid oracle reference.py where that one is affordable, against closed
 forms, and, on a stiff plant that reference.py cannot afford (eigenvalues
 down to -1e6), against an independent propagation with mpmath.expm.  None of
@@ -12,13 +15,13 @@ import math
 import os
 import random
 import sys
-import time
 
 import mpmath
 import pytest
 from mpmath import mp, mpf
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import reference_events  # noqa: E402
 import reference_modal  # noqa: E402
 from reference import reference_simulate  # noqa: E402
 from reference_modal import reference_simulate as modal_simulate  # noqa: E402
@@ -225,12 +228,11 @@ def _expm_check(A, B, C, pr, x0, spikes):
 
 def test_stiff_plant_1e6_spread():
     A, B, C = stiff_plant([1.0, -1.0, -1e3, -1e6])
-    t0 = time.perf_counter()
     res = modal_simulate(A, B, C, STIFF_PAIR, STIFF_X0, 3.0, max_spikes=20)
-    elapsed = time.perf_counter() - t0
     spikes = res["spikes"]
     assert len(spikes) == 20
-    assert elapsed < 30
+    # the geometric walk: about 17 steps per spike (a grid at the -1e6 scale: 1e5)
+    assert res["stats"]["steps"] < 30 * len(spikes)
     assert all((s["pair"], s["neuron"]) == (0, 1) for s in spikes)
     assert res["stats"]["sign_switches"] == 0
     # the fast mode really is there
@@ -246,10 +248,9 @@ def test_stiff_plant_full_run_with_sign_switches():
     # the whole run to t_final: the output changes sign near the end, and a
     # complex fast pair (-1e5 +/- 1e5 i) is as cheap as a real fast mode
     A, B, C = stiff_plant([1.0, -1.0, -1e3, -1e6])
-    t0 = time.perf_counter()
     res = modal_simulate(A, B, C, STIFF_PAIR, STIFF_X0, 3.0)
-    assert time.perf_counter() - t0 < 30
     assert len(res["spikes"]) >= 20 and res["stats"]["sign_switches"] >= 1
+    assert res["stats"]["steps"] < 30 * len(res["spikes"])
     assert res["t_end"] == 3
     rng = random.Random(3)
     Q = _orthogonal(4, rng)
@@ -288,10 +289,11 @@ def test_near_resonance_is_rejected():
 
 
 def test_independent_of_neurospike_and_numpy():
-    with open(reference_modal.__file__) as fh:
-        src = fh.read()
-    for mod in ("neurospike", "numpy", "reference"):
-        assert f"import {mod}" not in src and f"from {mod}" not in src
+    # independent flows, shared event rules: the oracles import reference_events only
+    for path in (reference_modal.__file__, reference_events.__file__):
+        with open(path) as fh:
+            imports = {ln.split()[1] for ln in fh if ln.startswith(("import ", "from "))}
+        assert imports <= {"mpmath", "math", "reference_events"}, (path, imports)
 
 
 def test_tangential_approach_just_below_threshold_fires():
