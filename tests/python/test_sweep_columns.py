@@ -167,18 +167,30 @@ def test_a_killed_dask_worker_loses_no_rows():
 
 
 def test_cli_runs_per_second_counts_the_runs_not_the_set_up(tmp_path, capsys, monkeypatch):
+    """runs/s is runs over the sweep's own clock of the runs (``run_elapsed``), not over the
+    CLI's wall time (TOML, grid, cluster start): the sweep's clock is replaced by a known value."""
+    import dataclasses
     import json
 
-    from neurospike.cli.sweep import main
+    import neurospike.cli.sweep as cli_sweep
 
+    real = cli_sweep.sweep
+    clock = 0.125
+
+    def timed(*args, **kwargs):
+        res = real(*args, **kwargs)
+        if dataclasses.is_dataclass(res):  # streamed to Parquet: a SweepOutput
+            return dataclasses.replace(res, run_elapsed=clock)
+        res.attrs["run_elapsed"] = clock
+        return res
+
+    monkeypatch.setattr(cli_sweep, "sweep", timed)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "s.toml").write_text('base = "paper"\n[grid]\ndelta = [0.05, 0.1]\nalpha = [0.5, 1.0]\n')
     for out in ("r.parquet", "r.csv"):
         capsys.readouterr()
-        assert main(["s.toml", "--out", out, "--json", "--no-progress", "--local-cluster", "1"]
-                    if out == "r.csv" else ["s.toml", "--out", out, "--json", "--no-progress"]) == 0
+        assert cli_sweep.main(["s.toml", "--out", out, "--json", "--no-progress", "--local-cluster", "1"]
+                              if out == "r.csv" else ["s.toml", "--out", out, "--json", "--no-progress"]) == 0
         summary = json.loads(capsys.readouterr().out)
         assert summary["runs"] == 4
-        # 4 paper runs take milliseconds: a figure counting imports, the TOML, the grid or the
-        # cluster's start would be far lower
-        assert summary["runs_per_s"] > (20 if out == "r.csv" else 100), summary
+        assert summary["elapsed_s"] == clock and summary["runs_per_s"] == 4 / clock, summary
