@@ -8,6 +8,7 @@ from pathlib import Path
 import rerun as rr
 
 import neurospike as ns
+from neurospike.viz.rerun_layout import application_id
 
 
 def out_dir() -> Path:
@@ -20,7 +21,7 @@ def out_dir() -> Path:
 def save(res: ns.SimulationResult, name: str, zoom: tuple[float, float], outdir: Path) -> tuple[Path, Path]:
     """Write ``NAME.rrd`` (open with ``rerun NAME.rrd``) and ``NAME.png``; return both paths."""
     rrd, png = outdir / f"{name}.rrd", outdir / f"{name}.png"
-    rec = rr.RecordingStream("neurospike", recording_id=name)
+    rec = rr.RecordingStream(application_id(name), recording_id=name)  # its own id: its own layout
     rec.save(str(rrd))
     ns.log_to_rerun(res, rec, zoom=zoom)
     rec.flush()

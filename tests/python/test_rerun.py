@@ -195,7 +195,8 @@ def test_default_blueprint_is_in_the_file(paper_rrd):
         if "ViewBlueprint:display_name" in rb.schema.names:
             names.update(v[0] for v in rb.column("ViewBlueprint:display_name").to_pylist() if v)
     assert {"States x", "Outputs y", "Spiking input u", "Potentials ξ and thresholds Δ", "Spike log"} <= names
-    assert any(n.startswith("Steady state, t ≥ 10 s (jumps ") for n in names)
+    # the zoom's title fits a third of the plot width (the jump range only when opening on `jump`)
+    assert "Steady state, t ≥ 10 s" in names and not any("jumps" in n for n in names)
 
 
 def test_streamed_by_simulate_matches_result(tmp_path):

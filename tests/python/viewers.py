@@ -8,7 +8,8 @@ Why the native screenshot is deterministic: ``rerun --headless FILE --screenshot
 picture a fixed number of frames (10) after start-up, whatever has been loaded by then, and the
 time-series plots fit their y range only on the frames after the data arrived; so the picture is
 sometimes of a half-loaded recording or of plots still at their default range [-1, 1]. Instead the
-viewer here is driven over its control API (``rerun.experimental.ViewerClient``): open the file,
+viewer here is driven over its control API (``rerun.Viewer``, formerly ``rerun.experimental.ViewerClient``:
+``neurospike.viz.rerun_compat.viewer_client``): open the file,
 wait until the viewer reports nothing left to load and the recording's timelines reach their
 expected ends, then take screenshots until two consecutive frames are identical (the view settled).
 """
@@ -84,9 +85,9 @@ def headless_viewer(tmp_path: Path, size: tuple[int, int] = WINDOW) -> Iterator[
     try:
         if not wait_port(port, 30) or proc.poll() is not None:
             missing_tool(f"the headless Rerun viewer did not start: {(tmp_path / f'viewer-{port}.log').read_text()[-500:]}")
-        from rerun.experimental import ViewerClient
+        from neurospike.viz.rerun_compat import viewer_client
 
-        yield HeadlessViewer(ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy"))
+        yield HeadlessViewer(viewer_client(f"rerun+http://127.0.0.1:{port}/proxy"))
     finally:
         stop(proc)
         log.close()
@@ -106,6 +107,9 @@ class HeadlessViewer:
             reached = {tl.name: tl.end for rec in st.recordings if rec.store_id == st.active_recording
                        for tl in rec.timelines}
             if not st.loading and all(reached.get(k) == v for k, v in ends.items()):
+                # From Rerun 0.45 on a file opens playing from its start (no play state in the blueprint):
+                # put the time cursor at the end, as the older viewers did, so that the view settles.
+                self.client.set_time(play_state="following")
                 return st
             if time.monotonic() > deadline:
                 raise AssertionError(f"recording not loaded after {timeout} s: {reached} (want {ends}), {st.loading}")

@@ -43,7 +43,10 @@ def open_recording(name: str, *, out: str | None, spawn: bool, connect: str | No
     """A RecordingStream with the requested sinks; returns ``(recording, list of human-readable sink notes)``."""
     import rerun as rr
 
-    rec = rr.RecordingStream("neurospike", recording_id=None)
+    from ..viz.rerun_layout import application_id
+
+    # one application id per scenario: the viewer keeps one layout per id (see application_id)
+    rec = rr.RecordingStream(application_id(name), recording_id=None)
     sinks: list[Any] = []
     notes = []
     if out is not None:

@@ -14,7 +14,7 @@ nanoseconds ``round(t * 1e9)``), ``jump`` (hybrid jump counter j) and ``row`` (r
 sampled hybrid arc)):
 
 =============================  ====================================================
-``x/<i>``                      state i (SeriesLines)
+``x/<i>``                      state i (SeriesLines, named as the plant's state i)
 ``y/<i>``                      measured output i, noise included (SeriesLines)
 ``u/<i>``                      spiking input i: one point per spike at
                                (t_j, signed amplitude -alpha_1 / +alpha_2), coloured
@@ -203,21 +203,22 @@ class RerunStreamer:
 
         rec = self.rec
         npal = len(PALETTE)
+        xl, ul, yl = self._labels()
         for i in range(self.n):
-            rec.log(f"x/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[f"x{i}"], widths=[2.0],
+            rec.log(f"x/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[xl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
         for i in range(self.p):
-            rec.log(f"y/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[f"y{i}"], widths=[2.0],
+            rec.log(f"y/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[yl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
         for i in self.inputs_used:
             # colours and marker sizes of the spike points are sent per spike (neuron colour, size ~ |u|)
-            rec.log(f"u/{i}", rr.SeriesPoints(names=[f"u{i} spikes"], markers=["circle"]), static=True)
+            rec.log(f"u/{i}", rr.SeriesPoints(names=[f"{ul[i]} spikes"], markers=["circle"]), static=True)
             # stems: no aggregation, so the (t,0) -> (t,u) -> (t,0) order is kept when zoomed out
-            rec.log(f"u/{i}/stem", rr.SeriesLines(colors=[STEM_COLOR], names=[f"u{i}"], widths=[1.0],
+            rec.log(f"u/{i}/stem", rr.SeriesLines(colors=[STEM_COLOR], names=[ul[i]], widths=[1.0],
                                                   aggregation_policy="Off"), static=True)
             if self.K > 1:  # one series per pair: its colour and its legend entry
                 for k in self._pairs_on(i):
-                    rec.log(f"u/{i}/pair/{k}", rr.SeriesPoints(names=[f"pair {k}" + (f" → u{i}" if self.m > 1 else "")],
+                    rec.log(f"u/{i}/pair/{k}", rr.SeriesPoints(names=[f"pair {k}" + (f" → {ul[i]}" if self.m > 1 else "")],
                                                                markers=["circle"]), static=True)
         for k in range(self.K):
             for nrn in (1, 2):
@@ -236,11 +237,18 @@ class RerunStreamer:
         if send_blueprint:
             self._send_blueprint()
 
+    def _labels(self) -> tuple[Sequence[str], Sequence[str], Sequence[str]]:
+        """The plant's state, input and output names (python-control's), the defaults for bare matrices."""
+        p = self.plant
+        return (getattr(p, "state_labels", None) or [f"x{i}" for i in range(self.n)],
+                getattr(p, "input_labels", None) or [f"u{i}" for i in range(self.m)],
+                getattr(p, "output_labels", None) or [f"y{i}" for i in range(self.p)])
+
     def _send_blueprint(self) -> None:
         self.rec.send_blueprint(default_blueprint(self.n, self.p, self.m, self.K, inputs_used=self.inputs_used,
                                                   signals=self.disturbance is not None or self.noise is not None,
                                                   zoom=self.zoom, zoom_jumps=self.zoom_jumps, spike_range=self.amax,
-                                                  timeline=self.timeline),
+                                                  timeline=self.timeline, t_final=self.t_final),
                                 make_active=True, make_default=True)
         self._blueprint_sent = True
 

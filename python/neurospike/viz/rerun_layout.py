@@ -3,11 +3,13 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["default_blueprint", "jump_window", "pair_color", "seconds_to_ns", "PALETTE", "NEURON_COLORS",
+
+__all__ = ["application_id", "default_blueprint", "jump_window", "pair_color", "seconds_to_ns", "PALETTE", "NEURON_COLORS",
            "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
 
 TIMELINES = ("time", "jump", "row")
@@ -40,6 +42,17 @@ PAIR_COLORS: tuple[tuple[int, int, int], ...] = (
 STEM_COLOR = (150, 150, 150)  # thin grey stems under the coloured spike points
 
 
+def application_id(name: str) -> str:
+    """The Rerun application id of a recording named ``name``: ``neurospike_<name>``.
+
+    The viewer keeps one blueprint (layout) per application id: recordings sharing an id open in the
+    layout of whichever came first (a 300 s tank's zoom on a 20 s run). So each scenario gets its own.
+    Characters other than letters, digits, ``_``, ``-`` and ``.`` become ``_``.
+    """
+    slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or "run"
+    return f"neurospike_{slug}"
+
+
 def lighten(rgb: tuple[int, int, int], amount: float = 0.55) -> tuple[int, int, int]:
     return tuple(int(round(c + (255 - c) * amount)) for c in rgb)  # type: ignore[return-value]
 
@@ -48,6 +61,14 @@ def pair_color(k: int, neuron: int | None = None) -> tuple[int, int, int]:
     """Colour of pair ``k`` (neuron 2 a lighter shade of it)."""
     rgb = PAIR_COLORS[k % len(PAIR_COLORS)]
     return lighten(rgb, 0.45) if neuron == 2 else rgb
+
+
+MAX_LEGEND = 8  # legend entries a plot of the default layout's height shows in full
+
+
+def _legend(rrb: Any, entries: int) -> Any:
+    """The legend of a plot with ``entries`` series: hidden when it would be cut (names stay on hover)."""
+    return None if entries <= MAX_LEGEND else rrb.PlotLegend(visible=False)
 
 
 def jump_window(spike_times: Any, window: tuple[float, float]) -> tuple[int, int]:
@@ -68,7 +89,7 @@ def seconds_to_ns(t: Any) -> np.ndarray:
 def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *, inputs_used: Sequence[int] | None = None,
                       signals: bool = False, zoom: tuple[float, float] | None = None,
                       zoom_jumps: tuple[int, int] | None = None, spike_range: float | None = None,
-                      timeline: str = "time"):
+                      timeline: str = "time", t_final: float | None = None):
     """The default Rerun blueprint: states (and a zoom on ``zoom = (t0, t1)``, the steady state) |
     outputs | spiking inputs | potentials with thresholds | spike log.
 
@@ -76,7 +97,11 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
     spike times; without it the zoom shows the whole run there). ``spike_range`` (``max |alpha|``) fixes
     the y range of the spike panel to +-1.25 of it. ``timeline`` is the timeline the recording opens
     on (``time``, ``jump`` or ``row``). With ``signals`` a further plot shows the disturbance v and
-    the measurement noise w.
+    the measurement noise w. ``t_final`` makes every plot on ``time`` open on the whole run [0, t_final]
+    (left to itself the viewer shows the last tens of seconds around the time cursor, and each plot
+    fits its own data, so a spike panel whose last spike is early would not line up with the others).
+    With several pairs each pair's potentials get a plot of their own (side by side, or tabs past
+    four pairs), so that every legend fits; a legend of more than :data:`MAX_LEGEND` entries is hidden.
     """
     import rerun.blueprint as rrb
     import rerun.blueprint.encodings as rrbe
@@ -84,8 +109,12 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
     if timeline not in TIMELINES:
         raise ValueError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
     inputs = sorted(set(range(ninputs) if inputs_used is None else inputs_used))
-    link = rrb.TimeAxis(link="LinkToGlobal")
-    states: Any = rrb.TimeSeriesView(origin="/x", name="States x", axis_x=link)
+    whole_run = None
+    if t_final is not None and timeline == "time":
+        whole_run = rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(nanos=0),
+                                  end=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(float(t_final)))))
+    link = rrb.TimeAxis(link="LinkToGlobal", view_range=whole_run)
+    states: Any = rrb.TimeSeriesView(origin="/x", name="States x", axis_x=link, plot_legend=_legend(rrb, nstates))
     if zoom is not None:
         t0, t1 = float(zoom[0]), float(zoom[1])
         ranges = [rrb.VisibleTimeRange("time", start=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(t0))),
@@ -93,17 +122,26 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
         if zoom_jumps is not None:
             ranges.append(rrb.VisibleTimeRange("jump", start=rrb.TimeRangeBoundary.absolute(seq=int(zoom_jumps[0])),
                                                end=rrb.TimeRangeBoundary.absolute(seq=int(zoom_jumps[1]))))
-        title = f"Steady state, t ≥ {t0:g} s" + (f" (jumps {zoom_jumps[0]}–{zoom_jumps[1]})" if zoom_jumps else "")
+        # short enough for a third of the width: the jump range only when the recording opens on `jump`
+        title = (f"Steady state, jumps {zoom_jumps[0]}–{zoom_jumps[1]}" if zoom_jumps and timeline == "jump"
+                 else f"Steady state, t ≥ {t0:g} s")
         zoom_view = rrb.TimeSeriesView(origin="/x", name=title, axis_x=rrb.TimeAxis(link="Independent"),
                                        time_ranges=ranges, plot_legend=rrb.PlotLegend(visible=False))
         states = rrb.Horizontal(states, zoom_view, column_shares=[2.0, 1.0])
-    outputs = rrb.TimeSeriesView(origin="/y", name="Outputs y", axis_x=link)
+    outputs = rrb.TimeSeriesView(origin="/y", name="Outputs y", axis_x=link, plot_legend=_legend(rrb, noutputs))
     # Spikes in a panel of their own: next to y(0) (20 in the paper) they would be flattened to a line.
     contents = [f"+ /u/{i}" if npairs == 1 else f"+ /u/{i}/pair/**" for i in inputs] + [f"+ /u/{i}/stem" for i in inputs]
     axis_y = None if not spike_range else rrb.ScalarAxis(range=(-1.25 * spike_range, 1.25 * spike_range))
     spikes = rrb.TimeSeriesView(origin="/", contents=contents, axis_x=link, axis_y=axis_y,
+                                plot_legend=_legend(rrb, len(inputs) * (1 if npairs == 1 else 1 + npairs)),
                                 name="Spiking input u" + ("" if npairs == 1 else f" ({npairs} pairs)"))
-    potentials = rrb.TimeSeriesView(origin="/xi", name="Potentials ξ and thresholds Δ", axis_x=link)
+    potentials: Any
+    if npairs == 1:
+        potentials = rrb.TimeSeriesView(origin="/xi", name="Potentials ξ and thresholds Δ", axis_x=link)
+    else:  # 4 series per pair: one legend for all of them would not fit
+        per_pair = [rrb.TimeSeriesView(origin=f"/xi/{k}", name=f"ξ and Δ of pair {k}", axis_x=link)
+                    for k in range(npairs)]
+        potentials = rrb.Horizontal(*per_pair) if npairs <= 4 else rrb.Tabs(*per_pair)
     log = rrb.TextLogView(
         origin="/spikes",
         name="Spike log",
@@ -126,7 +164,8 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
             log,
             column_shares=[2.4, 1.6],
         ),
-        # "following" keeps the time cursor at the newest data: the whole run for a file, live data when streaming
-        rrb.TimePanel(timeline=timeline, state="collapsed", play_state="following"),
+        # No play state "following" (Rerun <= 0.44 takes it, 0.45 refuses it): with it the linked plots
+        # scroll to the last tens of seconds around the time cursor instead of the whole run.
+        rrb.TimePanel(timeline=timeline, state="collapsed"),
         collapse_panels=True,
     )
