@@ -10,8 +10,8 @@ What changed between the two ends, for the parts neurospike uses:
 * the viewer's control client: ``rerun.experimental.ViewerClient`` up to 0.46, ``rerun.Viewer``
   from 0.47 on (the old name warns that it is deprecated): :func:`viewer_client`;
 * the time panel's play state left the blueprint in 0.45 (``TimePanel(play_state=...)`` is
-  refused). The default layout sets none, on every release: with ``"following"`` the linked plots
-  of 0.41-0.44 scrolled to the last tens of seconds of a long run instead of showing all of it.
+  refused). The default layout sets none, on every release; the plots open on the whole run by their
+  own view range instead (see :func:`~neurospike.viz.rerun_layout.default_blueprint`).
 """
 
 from __future__ import annotations

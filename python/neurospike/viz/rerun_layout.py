@@ -113,7 +113,10 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
     if t_final is not None and timeline == "time":
         whole_run = rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(nanos=0),
                                   end=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(float(t_final)))))
-    link = rrb.TimeAxis(link="LinkToGlobal", view_range=whole_run)
+    # Independent axes: linked ones ("LinkToGlobal") scroll to the last tens of seconds around the time
+    # cursor whenever the viewer follows the data (a live run, or a file once at its end), whatever
+    # their view range.
+    link = rrb.TimeAxis(link="Independent" if whole_run is not None else "LinkToGlobal", view_range=whole_run)
     states: Any = rrb.TimeSeriesView(origin="/x", name="States x", axis_x=link, plot_legend=_legend(rrb, nstates))
     if zoom is not None:
         t0, t1 = float(zoom[0]), float(zoom[1])
@@ -125,7 +128,10 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
         # short enough for a third of the width: the jump range only when the recording opens on `jump`
         title = (f"Steady state, jumps {zoom_jumps[0]}–{zoom_jumps[1]}" if zoom_jumps and timeline == "jump"
                  else f"Steady state, t ≥ {t0:g} s")
-        zoom_view = rrb.TimeSeriesView(origin="/x", name=title, axis_x=rrb.TimeAxis(link="Independent"),
+        zoom_axis = rrb.TimeAxis(link="Independent", view_range=None if timeline != "time" else rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(t0))),
+            end=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(t1)))))
+        zoom_view = rrb.TimeSeriesView(origin="/x", name=title, axis_x=zoom_axis,
                                        time_ranges=ranges, plot_legend=rrb.PlotLegend(visible=False))
         states = rrb.Horizontal(states, zoom_view, column_shares=[2.0, 1.0])
     outputs = rrb.TimeSeriesView(origin="/y", name="Outputs y", axis_x=link, plot_legend=_legend(rrb, noutputs))
@@ -139,7 +145,10 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
     if npairs == 1:
         potentials = rrb.TimeSeriesView(origin="/xi", name="Potentials ξ and thresholds Δ", axis_x=link)
     else:  # 4 series per pair: one legend for all of them would not fit
-        per_pair = [rrb.TimeSeriesView(origin=f"/xi/{k}", name=f"ξ and Δ of pair {k}", axis_x=link)
+        # side by side past two pairs their legends would cover the plots: the title names the pair
+        # and the colours are the pair's (neuron 2 lighter), as in the spike panel
+        legend = None if npairs <= 2 else rrb.PlotLegend(visible=False)
+        per_pair = [rrb.TimeSeriesView(origin=f"/xi/{k}", name=f"ξ, Δ pair {k}", axis_x=link, plot_legend=legend)
                     for k in range(npairs)]
         potentials = rrb.Horizontal(*per_pair) if npairs <= 4 else rrb.Tabs(*per_pair)
     log = rrb.TextLogView(
@@ -164,8 +173,7 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
             log,
             column_shares=[2.4, 1.6],
         ),
-        # No play state "following" (Rerun <= 0.44 takes it, 0.45 refuses it): with it the linked plots
-        # scroll to the last tens of seconds around the time cursor instead of the whole run.
+        # no play state: Rerun <= 0.44 takes one in the blueprint, 0.45 on refuses it
         rrb.TimePanel(timeline=timeline, state="collapsed"),
         collapse_panels=True,
     )
