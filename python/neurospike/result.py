@@ -121,14 +121,17 @@ class TimeResponse:
     disturbance: np.ndarray | None = None
     noise: np.ndarray | None = None
 
-    def to_control(self) -> Any:
-        """This response as a :class:`control.TimeResponseData` (states and measured outputs)."""
+    def to_control(self, *, state_labels: Any = None, output_labels: Any = None) -> Any:
+        """This response as a :class:`control.TimeResponseData` (states and measured outputs),
+        its signals named ``state_labels`` / ``output_labels`` (default python-control's)."""
         import control as ct
 
         # The spiking input is a train of impulses, which has no sampled values: inputs=None.
         return ct.TimeResponseData(self.time, self.outputs, self.states, None,
                                    issiso=self.outputs.shape[0] == 1, title="neurospike arc",
-                                   sysname="neurospike")
+                                   sysname="neurospike",
+                                   state_labels=None if state_labels is None else list(state_labels),
+                                   output_labels=None if output_labels is None else list(output_labels))
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,10 +255,12 @@ class SimulationResult:
         return hybrid_arc(self)
 
     def to_control(self, timepts: Any = None) -> Any:
-        """Sampled response as a :class:`control.TimeResponseData` (default: 2001 points)."""
+        """Sampled response as a :class:`control.TimeResponseData` (default: 2001 points), its
+        states and outputs named as the plant's."""
         if timepts is None:
             timepts = np.linspace(0.0, self.t_end, 2001)
-        return self.sample(timepts).to_control()
+        return self.sample(timepts).to_control(state_labels=self.plant.state_labels,
+                                               output_labels=self.plant.output_labels)
 
     def summary(self, window_start: float | None = None) -> dict:
         """Headline figures: spikes, termination, ultimate bound and minimum inter-spike times.

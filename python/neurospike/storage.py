@@ -8,7 +8,8 @@ array                       content
 ``header``                  JSON text: ``format`` ("neurospike-run"), ``version`` (1),
                             ``termination`` (its name), ``t_final``, ``t_end``, ``metrics``
                             (the engine's figures, in ``Metrics`` field order) and, for each
-                            signal, its ``after`` rule
+                            signal, its ``after`` rule; ``names``: the plant's state,
+                            input and output names that were given (``Plant.named()``)
 ``A``, ``B``, ``C``         the plant
 ``alpha``, ``mu``,          (K, 2) each: the pairs' parameters, neuron 1 then neuron 2
 ``delta``
@@ -66,6 +67,7 @@ def save(result: SimulationResult, path: str | os.PathLike) -> None:
         "format": FORMAT, "version": VERSION, "termination": result.termination.name,
         "t_final": float(result.t_final), "t_end": float(result.t_end),
         "metrics": list(result.metrics.__getstate__()), "recorded": result.recorded,
+        "names": {k: list(v) for k, v in result.plant.named().items()},  # the plant's state/input/output names
     }
     time, pair, neuron, jump, z, _, _ = result.spikes.engine_log.__getstate__()
     arrays: dict[str, np.ndarray] = {
@@ -111,7 +113,7 @@ def load(path: str | os.PathLike) -> SimulationResult:
     if header.get("format") != FORMAT or header.get("version") != VERSION:
         raise ValueError(f"{os.fspath(path)}: format {header.get('format')!r} version {header.get('version')!r}; "
                          f"this release reads {FORMAT!r} version {VERSION}")
-    plant = Plant(data["A"], data["B"], data["C"])
+    plant = Plant(data["A"], data["B"], data["C"], **header.get("names", {}))
     K = int(data["output"].size)
     pairs = tuple(NeuronPair(alpha=tuple(data["alpha"][k]), mu=tuple(data["mu"][k]), delta=tuple(data["delta"][k]),
                              output=int(data["output"][k]), input=int(data["input"][k])) for k in range(K))

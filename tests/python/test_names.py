@@ -1,0 +1,83 @@
+"""python-control's state, input and output names travel: control.ss -> Plant -> the run, its Rerun
+series, its saved file and back to control (to_control of the plant and of the response)."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+
+import neurospike as ns
+
+PAPER = dict(t_final=20.0, initial_state=[20.0])
+PAIR = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
+
+
+def named_sys():
+    return ct.ss([[1.0, 0.0], [0.0, -2.0]], [[1.0], [0.5]], [[1.0, 0.0], [0.0, 1.0]], [[0.0], [0.0]],
+                 states=["level", "temperature"], inputs=["pump"], outputs=["level_sensor", "thermometer"])
+
+
+def test_names_of_a_control_model_round_trip():
+    sys = named_sys()
+    plant = ns.as_plant(sys)
+    assert plant.state_labels == ("level", "temperature")
+    assert plant.input_labels == ("pump",)
+    assert plant.output_labels == ("level_sensor", "thermometer")
+    back = plant.to_control()
+    assert back.state_labels == sys.state_labels
+    assert back.input_labels == sys.input_labels
+    assert back.output_labels == sys.output_labels
+    np.testing.assert_array_equal(back.A, sys.A)
+
+
+def test_generated_names_stay_generated():
+    # python-control's own defaults x[0], u[0], y[0] are not names a user gave: our plots keep x0, u0, y0,
+    # and to_control() lets python-control generate its defaults again
+    plant = ns.as_plant(ct.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]]))
+    assert (plant.state_labels, plant.input_labels, plant.output_labels) == (("x0",), ("u0",), ("y0",))
+    assert plant.named() == {}
+    back = plant.to_control()
+    assert (back.state_labels, back.input_labels, back.output_labels) == (["x[0]"], ["u[0]"], ["y[0]"])
+
+
+def test_a_run_keeps_the_names(tmp_path):
+    sys = ct.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]], states=["x_tank"], inputs=["valve"], outputs=["level"])
+    res = ns.simulate(sys, PAIR, **PAPER)
+    data = res.to_control()
+    assert data.state_labels == ["x_tank"] and data.output_labels == ["level"]
+    ns.save(res, tmp_path / "run.npz")
+    again = ns.load(tmp_path / "run.npz")
+    assert again.plant.named() == {"states": ("x_tank",), "inputs": ("valve",), "outputs": ("level",)}
+    np.testing.assert_array_equal(again.spikes.time, res.spikes.time)
+
+
+def test_rerun_series_are_named_after_the_plant(tmp_path):
+    from test_rerun import read_rrd, write_rrd
+
+    res = ns.simulate(named_sys(), [ns.NeuronPair(0.5, 0.5, 0.1, output=0, input=0)], t_final=5.0,
+                      initial_state=[2.0, 1.0])
+    path = tmp_path / "named.rrd"
+    write_rrd(path, lambda rec: ns.log_to_rerun(res, rec))
+    _, static = read_rrd(path)
+    assert static["/x/0"]["SeriesLines:names"] == [["level"]]
+    assert static["/x/1"]["SeriesLines:names"] == [["temperature"]]
+    assert static["/y/1"]["SeriesLines:names"] == [["thermometer"]]
+    assert static["/u/0"]["SeriesPoints:names"] == [["pump spikes"]]
+    assert static["/u/0/stem"]["SeriesLines:names"] == [["pump"]]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(states=["a", "b"]), "states must hold 1 names, got 2"),
+    (dict(inputs="pump"), "inputs must be a list of 1 names, got the string 'pump'"),
+    (dict(outputs=[""]), "outputs must be non-empty strings"),
+    (dict(states=[3]), "states must be non-empty strings, got 3"),
+])
+def test_bad_names_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ns.Plant([[1.0]], [[1.0]], [[1.0]], **kwargs)
+
+
+def test_repeated_names_are_refused():
+    with pytest.raises(ValueError, match="states must be distinct"):
+        ns.Plant(np.eye(2), [[1.0], [0.0]], [[1.0, 0.0]], states=["p", "p"])
