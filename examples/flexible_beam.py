@@ -22,7 +22,8 @@ A = np.block([[np.zeros((modes, modes)), np.eye(modes)],
               [-np.diag(w ** 2), -np.diag(2 * zeta * w)]])
 B = np.vstack([np.zeros((modes, 2)), Phi])         # forces at the two positions
 C = B.T                                            # collocated velocity sensors
-plant = ns.Plant(A, B, C)
+plant = ns.Plant(A, B, C, states=[f"q{i}" for i in range(1, modes + 1)] + [f"q{i}'" for i in range(1, modes + 1)],
+                 inputs=[f"force at s = {s}" for s in positions], outputs=[f"velocity at s = {s}" for s in positions])
 x0 = np.concatenate([np.zeros(modes), Phi[:, 0]])  # a unit hammer blow at s = 0.3
 
 pairs = [ns.NeuronPair(alpha=0.02, mu=0.0, delta=0.002, output=k, input=k) for k in range(2)]
@@ -31,4 +32,4 @@ free_final = expm(A * 5.0) @ x0                    # the same start without cont
 
 if __name__ == "__main__":
     print(res.summary(window_start=2.5))
-    save(res, "flexible_beam", (2.5, 5.0), out_dir())
+    save(res, "flexible_beam", (2.5, 5.0), out_dir(), states=[0, modes])  # mode 1: displacement and rate

@@ -20,7 +20,8 @@ A = np.block([[np.zeros((N, N)), np.eye(N)],
               [-stiffness / mass, -(c / k) * stiffness / mass]])
 B = np.zeros((2 * N, 1)); B[-1, 0] = 1 / mass      # force on the last mass
 C = np.zeros((1, 2 * N)); C[0, -1] = 1.0           # its velocity
-plant = ns.Plant(A, B, C)
+plant = ns.Plant(A, B, C, states=[f"p{i}" for i in range(N)] + [f"v{i}" for i in range(N)],
+                 inputs=["force on mass 9"], outputs=["velocity of mass 9"])
 x0 = np.concatenate([np.linspace(0.1, 1.0, N), np.zeros(N)])   # the chain pulled out, at rest
 
 pair = ns.NeuronPair(alpha=0.02, mu=0.0, delta=0.02)
@@ -29,4 +30,4 @@ free_final = expm(A * 60.0) @ x0                    # the same start without con
 
 if __name__ == "__main__":
     print(res.summary(window_start=30.0))
-    save(res, "mass_spring_chain", (30.0, 60.0), out_dir())
+    save(res, "mass_spring_chain", (30.0, 60.0), out_dir(), states=[N - 1, 2 * N - 1])  # the last mass

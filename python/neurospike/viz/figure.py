@@ -15,6 +15,7 @@ import numpy as np
 
 from ..arc import hybrid_arc, ultimate_bound
 from ..arc_sampling import SamplingOptions, sample_arc
+from .figure_large import MAX_LINES, draw_large_plant
 
 __all__ = ["plot_run"]
 
@@ -66,7 +67,8 @@ def plot_run(
     title: str | None = None,
     samples_per_flow: int | None = None,
     show_bound: bool = True,
-    figsize: tuple[float, float] = (11.0, 6.0),
+    states: Sequence[int] | None = None,
+    figsize: tuple[float, float] | None = None,
     dpi: int = 150,
 ):
     """Figure like the paper's figure 2: x(t) and u(t) with a zoom panel on ``zoom = (t0, t1)``.
@@ -75,6 +77,11 @@ def plot_run(
     blue, red, ...). ``zoom`` defaults to the second half of the (first) run.
     If ``path`` is given the figure is saved there (format from the extension).
     Returns the :class:`matplotlib.figure.Figure`.
+
+    A plant with more than :data:`~neurospike.viz.figure_large.MAX_LINES` states gets the figure
+    of a large plant instead (:mod:`neurospike.viz.figure_large`): its outputs, the norm
+    ``max_i |x_i|`` with the few ``states`` (indices) asked for, and the spikes of each neuron
+    pair on a row of their own. Lines are named after the plant's state and output names.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -97,7 +104,13 @@ def plot_run(
         zoom_note = "early end"
     z1 = min(z1, t_end) if t_end > z0 else z1
 
-    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    if max(r.plant.nstates for r in results) > MAX_LINES:
+        fig = Figure(figsize=figsize or (11.0, 7.5), dpi=dpi, layout="constrained")
+        FigureCanvasAgg(fig)
+        draw_large_plant(fig, results, (z0, z1), t_end, colors=colors, labels=labels, states=states,
+                         samples_per_flow=samples_per_flow, show_bound=show_bound)
+        return _finish(fig, results, title, path, dpi)
+    fig = Figure(figsize=figsize or (11.0, 6.0), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     gs = fig.add_gridspec(2, 2, width_ratios=[2.0, 1.0], height_ratios=[1.4, 1.0])
     ax_x = fig.add_subplot(gs[0, 0])
@@ -124,9 +137,10 @@ def plot_run(
             sides = hybrid_arc(res)
             arc_t, arc_x = sides.time, sides.states
         n = arc_x.shape[0]
-        for i in range(n):
+        names = res.plant.state_labels
+        for i in (range(n) if states is None else [int(i) for i in states]):
             ls = styles[i % len(styles)]
-            name = "x" if n == 1 else f"x{i}"
+            name = "x" if n == 1 and names[0] == "x0" else names[i]
             full_lab = (f"{lab}: {name}" if lab else name) if (n > 1 or lab) else None
             for ax, (a, b) in ((ax_x, (0.0, t_end)), (ax_xz, (z0, z1))):
                 lab_i = full_lab if ax is ax_x else None
@@ -192,6 +206,11 @@ def plot_run(
                    fontsize=8, bbox=dict(facecolor="white", alpha=0.7, lw=0, pad=1.5))
     if ax_x.get_legend_handles_labels()[1]:
         ax_x.legend(loc="upper right", fontsize=8)
+    return _finish(fig, results, title, path, dpi)
+
+
+def _finish(fig, results: list, title: str | None, path, dpi: int):
+    """The title (the default says when a run did not settle) and the file."""
     if title is None:
         title = _default_title(results[0]) if len(results) == 1 else ""
         unsettled = [str(r.regime).split(":")[0] for r in results if r.recorded and not r.regime.settled]
