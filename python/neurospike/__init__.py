@@ -17,37 +17,60 @@ This module only re-exports; ARCHITECTURE.md says where each name lives. ``ns.sw
 module :mod:`neurospike.sweep`, which runs a sweep when called.
 """
 
+import importlib
 from typing import TYPE_CHECKING, Any
 
-from . import theory
-from .engine import Termination
-from .errors import ScenarioError
-from .neurons import NeuronPair
-from .plant import Plant, as_plant
-from .result import HybridArc, SimulationResult, SpikeTrain, TimeResponse
-from .scenarios import Scenario, load_scenario
-from .signals import PiecewiseLinear
-from .simulation import Simulator, simulate
-from .storage import load, save
-from .theory import certify, design, guarantee, guarantee_for
-from .viz import RerunStreamer, log_to_rerun, plot_run
+from .version import __version__
 
-__version__ = "0.1.0"
+# Where each public name lives. Nothing is imported until a name is first used (PEP 562), so that
+# `import neurospike` and `neurospike --version` cost nothing: the engine, numpy, python-control,
+# matplotlib, Rerun and pandas load with the first name that needs them.
+_LAZY = {
+    "HybridArc": ".result", "SimulationResult": ".result", "SpikeTrain": ".result", "TimeResponse": ".result",
+    "Termination": ".engine",
+    "ScenarioError": ".errors",
+    "NeuronPair": ".neurons",
+    "Plant": ".plant", "as_plant": ".plant",
+    "Scenario": ".scenarios", "load_scenario": ".scenarios",
+    "PiecewiseLinear": ".signals",
+    "Simulator": ".simulation", "simulate": ".simulation",
+    "load": ".storage", "save": ".storage",
+    "certify": ".theory", "design": ".theory", "guarantee": ".theory", "guarantee_for": ".theory",
+    "RerunStreamer": ".viz", "log_to_rerun": ".viz", "plot_run": ".viz",
+    "SweepBase": ".sweep",
+}
+_SUBMODULES = ("theory", "sweep", "viz")
 
 if TYPE_CHECKING:
-    from . import sweep
+    from . import sweep, theory, viz
+    from .engine import Termination
+    from .errors import ScenarioError
+    from .neurons import NeuronPair
+    from .plant import Plant, as_plant
+    from .result import HybridArc, SimulationResult, SpikeTrain, TimeResponse
+    from .scenarios import Scenario, load_scenario
+    from .signals import PiecewiseLinear
+    from .simulation import Simulator, simulate
+    from .storage import load, save
     from .sweep import SweepBase
+    from .theory import certify, design, guarantee, guarantee_for
+    from .viz import RerunStreamer, log_to_rerun, plot_run
 
 
 def __getattr__(name: str) -> Any:
-    # The sweep package needs pandas, a quarter of a second to import: loaded on first use
-    # of ns.sweep or ns.SweepBase, so that a plain simulation (and the CLI's run) starts fast.
-    if name in ("sweep", "SweepBase"):
-        import importlib
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
+    where = _LAZY.get(name)
+    if where is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(where, __name__), name)
+    globals()[name] = value  # once loaded, a plain attribute
+    return value
 
-        module = importlib.import_module(".sweep", __name__)
-        return module if name == "sweep" else module.SweepBase
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "HybridArc",

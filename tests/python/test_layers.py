@@ -19,7 +19,7 @@ PACKAGE = Path(ns.__file__).parent
 # Layer of every module or subpackage, lowest first (ARCHITECTURE.md). A module may import
 # its own layer (when that makes no cycle) and those below it.
 LAYERS = [
-    {"errors", "validation", "progress", "tomlfile"},
+    {"errors", "validation", "progress", "tomlfile", "version"},
     {"plant", "neurons", "signals"},
     {"engine"},
     {"arc", "arc_sampling", "result"},

@@ -15,15 +15,28 @@ from __future__ import annotations
 
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
-from typing import Sequence
+from typing import Any, Sequence
+
 
 from ..errors import CliError, InputFileError
 from .args import EXIT_USAGE, Parser, one_line
-from .run import add_run_parsers, summarize
-from .sweep import add_sweep_parser
 
 __all__ = ["main", "build_parser", "summarize", "CliError"]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "summarize":  # loads the simulator: only when asked for
+        from .run import summarize
+
+        return summarize
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _version() -> str:
+    # the package's own version, not importlib.metadata's (which costs more than the rest of the command)
+    from ..version import __version__
+
+    return __version__
 
 
 def build_parser() -> Parser:
@@ -33,11 +46,11 @@ def build_parser() -> Parser:
         description="Simulate neuromorphic (spiking) control of LTI plants; log to Rerun, plot paper-style figures.",
         epilog="SCENARIO is a built-in name (see 'neurospike list') or a TOML file.",
     )
-    try:
-        ver = version("neurospike")
-    except PackageNotFoundError:
-        ver = "unknown"
-    p.add_argument("--version", action="version", version=f"neurospike {ver}")
+    # the subcommands load the simulator, its plots and Rerun: imported here, not with the package
+    from .run import add_run_parsers
+    from .sweep import add_sweep_parser
+
+    p.add_argument("--version", action="version", version=f"neurospike {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     add_run_parsers(sub)
@@ -47,6 +60,9 @@ def build_parser() -> Parser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point (``neurospike = "neurospike.cli:main"``). Returns the exit status."""
+    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:  # at once, without the subcommands' imports
+        print(f"neurospike {_version()}")
+        return 0
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
