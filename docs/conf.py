@@ -27,6 +27,9 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    # MathJax 3 copied into _static/mathjax and loaded from there: the pages render their math
+    # offline (sphinx.ext.mathjax alone points at a CDN)
+    "sphinx-mathjax-offline",
     "sphinx.ext.intersphinx",
     "sphinxarg.ext",
     "run_code",
