@@ -386,3 +386,23 @@ def test_row_budget_degrades_then_truncates(tmp_path):
     k = stats["spikes_logged"] - 1
     idx = np.nonzero((x["time"] == round(sp.time[k] * 1e9)) & (x["jump"] == k + 1))[0]
     assert x["value"][idx[0]] == sp.state_after[k, 0]
+
+
+def test_each_scenario_records_under_its_own_application_id(tmp_path):
+    """The viewer keeps one layout per application id: `neurospike run` gives each scenario its own,
+    so a second recording does not open in the first one's layout."""
+    from neurospike.cli import main
+    from neurospike.viz.rerun_layout import application_id
+
+    ids = {}
+    for name in ("paper", str(Path(__file__).resolve().parents[2] / "examples" / "dc_motor.toml")):
+        out = tmp_path / f"{Path(name).stem}.rrd"
+        assert main(["run", name, "--out", str(out), "--no-progress", "--t-final", "1"]) == 0
+        (entry,) = rrc.RrdReader(str(out)).recordings()
+        (bp,) = rrc.RrdReader(str(out)).blueprints()
+        assert bp.application_id == entry.application_id  # the layout is bound to the recording's id
+        ids[Path(name).stem] = entry.application_id
+    assert ids == {"paper": "neurospike_paper", "dc_motor": application_id(load_scenario(
+        str(Path(__file__).resolve().parents[2] / "examples" / "dc_motor.toml")).name)}
+    assert len(set(ids.values())) == 2
+    assert application_id("my run/2") == "neurospike_my_run_2"
