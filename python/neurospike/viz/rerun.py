@@ -15,8 +15,9 @@ sampled hybrid arc)):
 
 =============================  ====================================================
 ``x/<i>``                      state i (SeriesLines, named as the plant's state i)
-``y/<i>``                      measured output i, noise included (SeriesLines)
-``u/<i>``                      spiking input i: one point per spike at
+``y/<i>``                      measured output i, noise included (SeriesLines, named
+                               as the plant's output i)
+``u/<i>``                      spiking input i (named as the plant's): one point per spike at
                                (t_j, signed amplitude -alpha_1 / +alpha_2), coloured
                                by neuron, size ~ amplitude (SeriesPoints)
 ``u/<i>/stem``                 the same spikes drawn as stems 0 -> u -> 0 (SeriesLines)
