@@ -74,3 +74,17 @@ def test_too_many_chosen_states_are_refused():
         ns.plot_run(res, states=list(range(6)))
     with pytest.raises(ValueError, match=r"states \[99\] out of range"):
         ns.plot_run(res, states=[99])
+
+
+def test_pairs_on_one_input_get_colours_of_their_own():
+    """A small plant with two pairs kicking one input (the DC motor's layout): one legend entry and one
+    colour per pair in the input panel."""
+    plant = ns.Plant([[0.0, 1.0], [-2.0, -0.5]], [[0.0], [1.0]], [[1.0, 0.0], [0.0, 1.0]], inputs=["voltage"])
+    pairs = [ns.NeuronPair(0.2, 0.5, 0.02, output=0, input=0), ns.NeuronPair(0.1, 0.5, 0.02, output=1, input=0)]
+    res = ns.simulate(plant, pairs, t_final=5.0, initial_state=[1.0, 0.0])
+    assert set(np.unique(res.spikes.pair)) == {0, 1}
+    fig = ns.plot_run(res)
+    ax_u = fig.axes[2]
+    assert legend_texts(ax_u) == ["pair 0 → voltage", "pair 1 → voltage"]
+    colours = {line.get_color() for line in ax_u.get_lines() if line.get_marker() == "o"}
+    assert len(colours) == 2

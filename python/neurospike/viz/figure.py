@@ -21,6 +21,8 @@ __all__ = ["plot_run"]
 
 # paper: nominal run blue, noisy/asymmetric run red
 RUN_COLORS = ("#1f5fbf", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
+# pairs of one run (spikes): far from the state blue and from each other
+PAIR_COLORS = ("#1f5fbf", "#ff7f0e", "#9467bd", "#8c564b", "#17becf", "#bcbd22")
 _MAX_PLOT_ROWS = 400_000
 _ENVELOPE_SPIKES = 100_000  # above this many spikes x and u are drawn as min/max envelopes
 _ENVELOPE_BINS = 2000
@@ -163,6 +165,16 @@ def plot_run(
                     c, lo, hi = _envelope(ts, u, a, b)
                     ok = np.isfinite(lo)
                     ax.vlines(c[ok], np.minimum(lo[ok], 0.0), np.maximum(hi[ok], 0.0), color=col, lw=0.8, label=lab_u)
+                elif len(results) == 1 and 1 < len(res.pairs) <= MAX_LINES:
+                    # several pairs, one run: each pair in a colour of its own (several may kick one input)
+                    pair = np.asarray(sp.pair)
+                    inputs = res.plant.input_labels
+                    for k, pk in enumerate(res.pairs):
+                        sel = pair == k
+                        pc = PAIR_COLORS[k % len(PAIR_COLORS)]
+                        ax.vlines(ts[sel], 0.0, u[sel], color=pc, lw=1.0, alpha=0.9)
+                        ax.plot(ts[sel], u[sel], "o", color=pc, ms=3.0,
+                                label=f"pair {k} → {inputs[int(pk.input)]}" if ax is ax_u else "_nolegend_")
                 else:
                     ax.vlines(ts, 0.0, u, color=col, lw=1.0, alpha=0.9)
                     ax.plot(ts, u, "o", color=col, ms=3.0, label=lab_u)
@@ -206,6 +218,8 @@ def plot_run(
                    fontsize=8, bbox=dict(facecolor="white", alpha=0.7, lw=0, pad=1.5))
     if ax_x.get_legend_handles_labels()[1]:
         ax_x.legend(loc="upper right", fontsize=8)
+    if len(ax_u.get_legend_handles_labels()[1]) > 1:
+        ax_u.legend(loc="upper right", fontsize=7, ncol=2)
     return _finish(fig, results, title, path, dpi)
 
 
