@@ -3,6 +3,8 @@ series, its saved file and back to control (to_control of the plant and of the r
 
 from __future__ import annotations
 
+import pickle
+
 import control as ct
 import numpy as np
 import pytest
@@ -50,6 +52,7 @@ def test_a_run_keeps_the_names(tmp_path):
     again = ns.load(tmp_path / "run.npz")
     assert again.plant.named() == {"states": ("x_tank",), "inputs": ("valve",), "outputs": ("level",)}
     np.testing.assert_array_equal(again.spikes.time, res.spikes.time)
+    assert pickle.loads(pickle.dumps(res)).plant.state_labels == ("x_tank",)  # the way to Dask workers
 
 
 def test_rerun_series_are_named_after_the_plant(tmp_path):
