@@ -196,7 +196,8 @@ def test_default_blueprint_is_in_the_file(paper_rrd):
         if "ViewBlueprint:display_name" in rb.schema.names:
             names.update(v[0] for v in rb.column("ViewBlueprint:display_name").to_pylist() if v)
     assert {"States x", "Outputs y", "Spiking input u", "Potentials ξ and thresholds Δ", "Spike log"} <= names
-    assert any(n.startswith("Steady state, t ≥ 10 s (jumps ") for n in names)
+    # the zoom's title fits a third of the plot width (the jump range only when opening on `jump`)
+    assert "Steady state, t ≥ 10 s" in names and not any("jumps" in n for n in names)
 
 
 def test_streamed_by_simulate_matches_result(tmp_path):
@@ -386,3 +387,23 @@ def test_row_budget_degrades_then_truncates(tmp_path):
     k = stats["spikes_logged"] - 1
     idx = np.nonzero((x["time"] == round(sp.time[k] * 1e9)) & (x["jump"] == k + 1))[0]
     assert x["value"][idx[0]] == sp.state_after[k, 0]
+
+
+def test_each_scenario_records_under_its_own_application_id(tmp_path):
+    """The viewer keeps one layout per application id: `neurospike run` gives each scenario its own,
+    so a second recording does not open in the first one's layout."""
+    from neurospike.cli import main
+    from neurospike.viz.rerun_layout import application_id
+
+    ids = {}
+    for name in ("paper", str(Path(__file__).resolve().parents[2] / "examples" / "dc_motor.toml")):
+        out = tmp_path / f"{Path(name).stem}.rrd"
+        assert main(["run", name, "--out", str(out), "--no-progress", "--t-final", "1"]) == 0
+        (entry,) = rrc.RrdReader(str(out)).recordings()
+        (bp,) = rrc.RrdReader(str(out)).blueprints()
+        assert bp.application_id == entry.application_id  # the layout is bound to the recording's id
+        ids[Path(name).stem] = entry.application_id
+    assert ids == {"paper": "neurospike_paper", "dc_motor": application_id(load_scenario(
+        str(Path(__file__).resolve().parents[2] / "examples" / "dc_motor.toml")).name)}
+    assert len(set(ids.values())) == 2
+    assert application_id("my run/2") == "neurospike_my_run_2"
