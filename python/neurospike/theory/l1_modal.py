@@ -1,0 +1,257 @@
+r"""Rigorous L1 norms of impulse responses, in ball arithmetic, through the eigendecomposition.
+
+``l1_enclosure(A, C, B)`` encloses every ``int_0^inf |(C e^{At} B)_ij| dt`` for a Hurwitz A given
+as an exact :class:`flint.arb_mat`, with Arb's ball arithmetic (python-flint) throughout, so that
+the interval it returns contains the exact integral: no floating-point step is trusted.
+
+Method. Arb encloses the eigenvalues ``lambda_k`` and a matrix of right eigenvectors R
+(``acb_mat.eig``, which fails unless every eigenvalue is isolated); then ``C e^{At} B = sum_k
+(C R)_{ik} (R^{-1} B)_{kj} e^{lambda_k t}`` exactly, every factor a ball. Each entry is a real
+sum of exponentials ``f``, integrated in closed form (``F = sum a_k e^{lambda_k t} / lambda_k``)
+on every piece where its sign is proved constant: there ``int |f| = |F(e) - F(s)|``. A piece is
+proved sign-definite when 0 lies outside the centred form ``f(m) + [-w/2, w/2] f'([s, e])``, or
+when ``f'`` excludes 0 on it and ``f(s)``, ``f(e)`` have one strict sign. The pieces come from
+the zeros of f located in floating point (they only guide the partition; a wrong guess costs
+tightness, never validity), plus a geometric grid, bisected where the proof fails. A piece
+still undecided after ``max_depth`` halvings gets ``|F(e) - F(s)|`` below and ``w sup |f|``
+above. The tail after T is ``sum_k |a_k| e^{Re lambda_k T} / |Re lambda_k|``, mode by mode, so
+a fast mode's tail vanishes at its own rate: cost and tightness do not depend on stiffness.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+
+__all__ = ["L1Enclosure", "l1_enclosure", "to_arb_mat", "upper", "lower"]
+
+
+def _flint() -> Any:
+    import flint  # python-flint: imported where the rigorous bound is computed
+
+    return flint
+
+
+def to_arb_mat(M) -> Any:
+    """An exact :class:`flint.arb_mat` of a float matrix (every double is exact in Arb)."""
+    fl = _flint()
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    return fl.arb_mat([[float(v) for v in row] for row in M]) if M.size else fl.arb_mat(M.shape[0], M.shape[1])
+
+
+def upper(x) -> float:
+    """A double >= every point of the real ball x."""
+    v = float(x.upper())
+    return float(np.nextafter(v, math.inf)) if math.isfinite(v) else (math.inf if not x.is_finite() else v)
+
+
+def lower(x) -> float:
+    """A double <= every point of the real ball x."""
+    v = float(x.lower())
+    return float(np.nextafter(v, -math.inf)) if math.isfinite(v) else -math.inf
+
+
+@dataclass(frozen=True, eq=False)
+class L1Enclosure:
+    """``lo <= int_0^inf |(C e^{At} B)_ij| dt <= hi`` (doubles rounded outwards), and the modal form.
+
+    ``coef[i][j]`` is the list of ball coefficients ``a_k`` of entry (i, j), ``eig`` the ball
+    eigenvalues; ``pieces`` counts the pieces proved, ``horizon`` is where the tail starts.
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    eig: list
+    right: Any
+    left: Any
+    pieces: int
+    horizon: float
+
+
+def _eig(A) -> Optional[tuple]:
+    fl = _flint()
+    M = fl.acb_mat(A)
+    for algorithm in (None, "rump"):
+        try:
+            lam, R = M.eig(right=True, algorithm=algorithm)
+            L = R.inv()
+        except (ValueError, ZeroDivisionError):
+            continue
+        if all(l.real.upper() < 0 for l in lam) and all(l.is_finite() for l in lam):
+            return lam, R, L
+        return None
+    return None
+
+
+def _cfloat(M) -> np.ndarray:
+    return np.array([[complex(x.mid()) for x in row] for row in M.tolist()], dtype=complex).reshape(M.nrows(), M.ncols())
+
+
+def _float_zeros(lam: np.ndarray, a: np.ndarray, T: float) -> tuple[list, np.ndarray]:
+    """Approximate sign changes of every entry (p, q) of sum_k a_k e^{lam_k t} on [0, T]."""
+    pieces = [np.geomspace(max(1e-4 / np.abs(lam).max(), T * 1e-12), T, 200), [0.0]]
+    for lk in lam:
+        h, Tk = 0.3 / abs(lk), min(T, 40.0 / abs(lk.real))
+        pieces.append(np.linspace(0.0, Tk, int(min(max(Tk / h, 2), 5000)) + 1))
+    t = np.unique(np.concatenate(pieces))
+    p, q, n = a.shape
+    flat = a.reshape(p * q, n)
+    f = (flat @ np.exp(np.outer(lam, t))).real          # (pq, T)
+    e, i = np.nonzero(f[:, :-1] * f[:, 1:] < 0)
+    lo, hi = t[i], t[i + 1]
+    flo = f[e, i]
+    for _ in range(60):  # bisection, all brackets at once
+        mid = 0.5 * (lo + hi)
+        fm = np.einsum("bk,bk->b", flat[e], np.exp(np.outer(mid, np.ones(n)) * lam[None, :])).real
+        left = fm * flo <= 0
+        hi, lo = np.where(left, mid, hi), np.where(left, lo, mid)
+        flo = np.where(left, flo, fm)
+    zeros = 0.5 * (lo + hi)
+    dt = np.abs(f).mean(axis=1) if t.size else np.zeros(p * q)
+    return sorted(set(zeros.tolist())), dt
+
+
+def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 20_000, max_depth: int = 40,
+                 prec: int = 128) -> Optional[L1Enclosure]:
+    """Enclose the L1 norms of the entries of ``C e^{At} B`` (Hurwitz A), or None.
+
+    Parameters
+    ----------
+    A, C, B : flint.arb_mat
+        Exact (or ball) matrices, (n, n), (p, n), (n, q).
+    rtol : float
+        The tail is cut when it is below ``rtol`` times each entry's norm (with floors for
+        entries that are structurally zero).
+    max_pieces : int
+        Pieces proved in all; past it the tail starts where the proof stopped (still valid).
+
+    prec : int
+        Working precision in bits: the eigenvector balls are inverted, and at 53 bits their
+        radii grow past the accuracy asked for.
+
+    Returns
+    -------
+    L1Enclosure or None
+        None when Arb cannot isolate every eigenvalue (a repeated or nearly repeated one) or
+        cannot prove them all in the open left half-plane.
+    """
+    fl = _flint()
+    old = fl.ctx.prec
+    fl.ctx.prec = prec
+    try:
+        return _enclose(fl, A, C, B, rtol, max_pieces, max_depth)
+    finally:
+        fl.ctx.prec = old
+
+
+def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
+    acb, arb, acb_mat = fl.acb, fl.arb, fl.acb_mat
+    got = _eig(A)
+    if got is None:
+        return None
+    lam, R, L = got
+    n = len(lam)
+    CR, LB = acb_mat(C) * R, L * acb_mat(B)
+    p, q = CR.nrows(), LB.ncols()
+    lam_f = np.array([complex(v.mid()) for v in lam])
+    a = _cfloat(CR)[:, None, :] * _cfloat(LB).T[None, :, :]     # (p, q, n)
+    sig = np.abs(lam_f.real)
+    absa = np.abs(a)
+
+    def tail_f(T):
+        return (absa * (np.exp(-sig * T) / sig)).sum(axis=2)
+
+    T = 16.0 / sig.min()
+    for _ in range(12):
+        zeros, mean_abs = _float_zeros(lam_f, a, T)
+        est = (mean_abs * T).reshape(p, q)  # rough scale of each entry, only to choose T
+        scale = np.maximum(np.maximum(est, 1e-3 * est.max(axis=1, keepdims=True)), 1e-9 * max(est.max(), 1e-300))
+        if np.all(tail_f(T) <= 0.1 * rtol * scale):
+            break
+        T *= 1.6
+    geo = np.geomspace(min(0.05 / np.abs(lam_f).max(), T / 2), T, 48)
+    brk = set(geo.tolist()) | {0.0, T}
+    for z in zeros:
+        eps = 1e-9 * max(z, 1.0 / np.abs(lam_f).max())
+        if z - eps > 0:
+            brk.update((z - eps, z + eps))
+    brk_s = sorted(b for b in brk if b <= T)
+
+    cache: dict = {}
+
+    def at(t):  # f and F at an exact point t
+        if t not in cache:
+            D, DI = acb_mat(n, n), acb_mat(n, n)
+            for k in range(n):
+                e = (lam[k] * acb(t)).exp()
+                D[k, k], DI[k, k] = e, e / lam[k]
+            cache[t] = ((CR * D) * LB, (CR * DI) * LB)
+        return cache[t]
+
+    def on(s, e):  # f at the midpoint, f' and f on the ball [s, e]
+        ball = arb(s).union(arb(e))
+        m = 0.5 * (s + e)
+        D, DP = acb_mat(n, n), acb_mat(n, n)
+        for k in range(n):
+            D[k, k] = (lam[k] * acb(m)).exp()
+            DP[k, k] = lam[k] * (lam[k] * acb(ball)).exp()
+        fm, dfb = (CR * D) * LB, (CR * DP) * LB
+        half = acb(arb(0, max(e - m, m - s) * (1 + 2.0**-50)))  # |t - m| <= this on [s, e]
+        return fm + dfb * half, dfb
+
+    lo = [[arb(0) for _ in range(q)] for _ in range(p)]
+    hi = [[arb(0) for _ in range(q)] for _ in range(p)]
+    everyone = [(i, j) for i in range(p) for j in range(q)]
+    count, reached = 0, T
+    stack = [(brk_s[k], brk_s[k + 1], everyone, 0) for k in range(len(brk_s) - 2, -1, -1)]
+    while stack:
+        s, e, entries, depth = stack.pop()
+        if count >= max_pieces:
+            reached = s
+            break
+        count += 1
+        fs, Fs = at(s)
+        fe, Fe = at(e)
+        cent, dfb = on(s, e)
+        I = Fe - Fs
+        undecided = []
+        for (i, j) in entries:
+            Iij = I[i, j].real
+            ok = not cent[i, j].real.contains(0)
+            if not ok and not dfb[i, j].real.contains(0):
+                a_, b_ = fs[i, j].real, fe[i, j].real
+                ok = (a_ > 0 and b_ > 0) or (a_ < 0 and b_ < 0)
+            if ok:
+                v = abs(Iij)
+                lo[i][j] += v
+                hi[i][j] += v
+            elif (depth >= max_depth or e - s <= 4e-16 * max(e, 1e-300)
+                  or upper(abs(cent[i, j].real)) * T <= 0.1 * rtol * scale[i, j]):
+                # Undecided but small: w sup |f| spends at most its share w / T of 0.1 rtol.
+                lo[i][j] += arb(max(lower(abs(Iij)), 0.0))
+                hi[i][j] += abs(cent[i, j].real) * (arb(e) - arb(s))
+            else:
+                undecided.append((i, j))
+        if undecided:
+            m = 0.5 * (s + e)
+            if s < m < e:
+                stack.append((m, e, undecided, depth + 1))
+                stack.append((s, m, undecided, depth + 1))
+            else:
+                for (i, j) in undecided:
+                    hi[i][j] += abs(cent[i, j].real) * (arb(e) - arb(s))
+    # Tail from `reached` on, mode by mode, for the pieces not processed too.
+    Tr = arb(reached)
+    decay = [(lam[k].real * Tr).exp() / (-lam[k].real) for k in range(n)]
+    lo_f, hi_f = np.empty((p, q)), np.empty((p, q))
+    for i in range(p):
+        for j in range(q):
+            tail = arb(0)
+            for k in range(n):
+                tail += abs(CR[i, k]) * abs(LB[k, j]) * decay[k]
+            lo_f[i, j] = max(lower(lo[i][j]), 0.0)
+            hi_f[i, j] = upper(hi[i][j] + tail)
+    return L1Enclosure(lo=lo_f, hi=hi_f, eig=lam, right=R, left=L, pieces=count, horizon=float(reached))
