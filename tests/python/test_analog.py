@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import neurospike as ns
-from neurospike.theory import analog, gain_design, l1
+from neurospike.theory import analog, arc_check, bound, gain_design, l1, l1_modal
 
 PAPER_PLANT = ns.Plant([[1.0]], [[1.0]], [[1.0]])
 PAPER_PAIR = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
@@ -25,13 +25,13 @@ PAPER_PAIR = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
 def test_docstring_examples():
     failures, tried = doctest.testmod(analog, optionflags=doctest.ELLIPSIS)
     assert tried > 0 and failures == 0
-    for module in (gain_design, l1):
+    for module in (bound, gain_design, l1, l1_modal, arc_check):
         assert doctest.testmod(module, optionflags=doctest.ELLIPSIS).failed == 0
 
 
 def test_exported_from_theory():
     assert ns.theory.analog_equivalent is analog.analog_equivalent
-    assert ns.theory.practical_bound is analog.practical_bound
+    assert ns.theory.practical_bound is bound.practical_bound
     assert ns.theory.design_from_gain is gain_design.design_from_gain
 
 
@@ -41,10 +41,10 @@ def test_exported_from_theory():
 def test_paper_example_bound_and_tightness():
     eq = analog.analog_equivalent(PAPER_PLANT, PAPER_PAIR)
     assert eq.A_cl.item() == -4.0 and eq.G.item() == pytest.approx(-17.5)  # g (A_cl + mu) b = 5 (-3.5)
-    b = analog.practical_bound(PAPER_PLANT, PAPER_PAIR, initial_state=[20.0])
+    b = bound.practical_bound(PAPER_PLANT, PAPER_PAIR, initial_state=[20.0])
     # |eta| <= |G| delta / |A_cl| = 0.4375 and |x - eta| = g |s| <= alpha = 0.5
     assert b.covered and b.hurwitz and b.norm == "inf"
-    assert b.ultimate_inf == pytest.approx(0.9375, rel=1e-9) and b.certified_error < 1e-9
+    assert b.ultimate_inf == pytest.approx(0.9375, rel=1e-9) and b.rigorous and 0 < b.certified_error < 1e-6
     res = ns.simulate(PAPER_PLANT, PAPER_PAIR, t_final=20.0, initial_state=[20.0])
     c = b.check(res)
     assert c.ok, str(c)
@@ -58,7 +58,7 @@ def test_paper_example_bound_and_tightness():
 
 def test_paper_asymmetric_example_is_covered_by_small_gain():
     pair = ns.NeuronPair(alpha=(0.3, 0.5), mu=(0.2, 0.5), delta=(0.1, 0.2))
-    b = analog.practical_bound(PAPER_PLANT, pair, initial_state=[20.0])
+    b = bound.practical_bound(PAPER_PLANT, pair, initial_state=[20.0])
     assert b.covered and 0 < b.small_gain < 1 and "small gain" in b.method
     res = ns.simulate(PAPER_PLANT, pair, t_final=40.0, initial_state=[20.0])
     c = b.check(res)
@@ -67,7 +67,7 @@ def test_paper_asymmetric_example_is_covered_by_small_gain():
 
 def test_small_gain_failure_is_reported_not_covered():
     pair = ns.NeuronPair(alpha=(1.0, 0.01), mu=0.5, delta=0.1)  # gains 10 and 0.1
-    b = analog.practical_bound(PAPER_PLANT, pair, initial_state=[1.0])
+    b = bound.practical_bound(PAPER_PLANT, pair, initial_state=[1.0])
     assert b.hurwitz and not b.covered and b.small_gain >= 1
     assert "small-gain" in b.reason and "not covered" in str(b)
     assert np.all(np.isinf(b.ultimate)) and np.all(np.isinf(b.transient([0.0, 1.0])))
@@ -78,7 +78,7 @@ def test_small_gain_failure_is_reported_not_covered():
 
 def test_not_hurwitz_is_reported_and_diverges():
     pair = ns.NeuronPair(alpha=0.05, mu=0.5, delta=0.1)  # g = 0.5 < a = 1: A_cl = +0.5
-    b = analog.practical_bound(PAPER_PLANT, pair, initial_state=[1.0])
+    b = bound.practical_bound(PAPER_PLANT, pair, initial_state=[1.0])
     assert not b.hurwitz and not b.covered and "not Hurwitz" in b.reason
     assert b.spectral_abscissa == pytest.approx(0.5)
     res = ns.simulate(PAPER_PLANT, pair, t_final=60.0, initial_state=[1.0], max_jumps=20_000, state_bound=1e6)
@@ -91,7 +91,7 @@ def test_not_hurwitz_is_reported_and_diverges():
     plant = ns.Plant([[0.3, 0.0], [0.0, -1.0]], np.eye(2), [[0.0, 1.0], [0.0, 1.0]])
     pairs = [ns.NeuronPair(alpha=0.2, mu=0.1, delta=0.1, output=0, input=1),
              ns.NeuronPair(alpha=0.1, mu=0.3, delta=0.05, output=1, input=1)]
-    b = analog.practical_bound(plant, pairs, initial_state=[1.0, 1.0])
+    b = bound.practical_bound(plant, pairs, initial_state=[1.0, 1.0])
     assert not b.covered and b.spectral_abscissa == pytest.approx(0.3)
     res = ns.simulate(plant, pairs, t_final=60.0, initial_state=[1.0, 1.0], state_bound=1e6)
     assert res.termination == ns.Termination.STATE_BOUND
@@ -237,7 +237,7 @@ def test_random_plants_never_exceed_the_bounds(record_property):
         plant, pairs = _random_loop(rng)
         x0 = rng.normal(size=plant.nstates)
         x0 *= 50.0 / np.abs(x0).max()
-        b = analog.practical_bound(plant, pairs, x0)
+        b = bound.practical_bound(plant, pairs, x0)
         assert b.hurwitz
         if not b.covered:  # an asymmetric loop failing the small-gain test: said, not bounded
             assert "small-gain" in b.reason
@@ -245,9 +245,9 @@ def test_random_plants_never_exceed_the_bounds(record_property):
         t_final = float(min(1.2 * b.settling_time + 10.0 / b.decay_rate, 300.0))
         res = ns.simulate(plant, pairs, t_final, x0, max_jumps=20_000)
         c = b.check(res)
-        assert c.ok, f"plant {checks}:\n{c}"
-        checks += 1
         settled = res.t_end >= b.settling_time
+        assert not c.violated and c.ok_transient and c.ok_dwell and c.ok == settled, f"plant {checks}:\n{c}"
+        checks += 1
         windows += settled
         if np.max(np.linalg.eigvals(plant.A).real) > 0:
             if settled:  # spiking persists: a limit cycle to compare with
@@ -312,25 +312,26 @@ def test_design_refuses_gains_it_cannot_realise():
 
 
 def test_result_object_and_check_refusals():
-    b = analog.practical_bound(PAPER_PLANT, PAPER_PAIR)
+    b = bound.practical_bound(PAPER_PLANT, PAPER_PAIR)
     assert b.uniform is None and b.dwell_time is None and b.initial_state is None
     with pytest.raises(ValueError, match="initial state"):
         b.transient([0.0])
     text = str(b)
-    assert "limsup |x|_inf <= 0.9375" in text and "certified error" in text
+    assert "limsup |x|_inf <= 0.9375" in text and "rigorous enclosure" in text
     res = ns.simulate(PAPER_PLANT, PAPER_PAIR, t_final=5.0, initial_state=[3.0])
     assert b.check(res).ok  # a bound without x0 checks a run with the run's own x0
     noisy = ns.simulate(PAPER_PLANT, PAPER_PAIR, t_final=1.0, initial_state=[3.0],
                         noise=ns.PiecewiseLinear([0.0, 1.0], [0.0, 0.01]))
-    with pytest.raises(ValueError, match="noise"):
-        b.check(noisy)
+    c = b.check(noisy)  # checked against a bound for the run's own noise, |w| <= 0.01
+    assert c.bound.noise_bound.tolist() == [0.01] and c.bound.ultimate_inf > b.ultimate_inf
+    assert c.status == "not checked" and not c.ultimate_checked and not c.violated  # 1 s < settling time
     other = ns.simulate(PAPER_PLANT, ns.NeuronPair(alpha=0.5, mu=0.4, delta=0.1), t_final=1.0, initial_state=[3.0])
     with pytest.raises(ValueError, match="other pairs"):
         b.check(other)
-    with pytest.raises(ValueError, match="threshold"):
-        analog.practical_bound(PAPER_PLANT, PAPER_PAIR, [1.0], [[0.2, 0.0]])
+    with pytest.raises(ValueError, match="initial_potentials"):
+        bound.practical_bound(PAPER_PLANT, PAPER_PAIR, [1.0], [[-0.2, 0.0]])
     with pytest.raises(ValueError, match="initial_state"):
-        analog.practical_bound(PAPER_PLANT, PAPER_PAIR, [1.0, 2.0])
+        bound.practical_bound(PAPER_PLANT, PAPER_PAIR, [1.0, 2.0])
 
 
 def test_certify_accepts_a_practical_bound():

@@ -180,12 +180,12 @@ def test_guarantee_hook(capsys):
     # Theorem 1 fails from x0 = 20, but the analogue-equivalent bound covers the run.
     assert "practical bound" in out and "run vs practical bound" in out and "OK" in out
     assert out.strip().endswith("guaranteed: the run satisfies every guarantee that applies")
-    # Asymmetric neurons with disturbance and noise: Theorem 1 does not apply and the bound,
-    # though proved, does not cover signals, so nothing is guaranteed (exit status 3).
+    # Asymmetric neurons with disturbance and noise: Theorem 1 does not apply; the bound covers
+    # the run's signals (their sups) and is checked on the whole arc.
     rc, out, err = run_cli(["guarantee", "paper-noisy"], capsys)
-    assert rc == 3, err
-    assert "Theorem 1: not applicable" in out and "symmetric" in out
-    assert out.strip().endswith("nothing is guaranteed for this scenario")
+    assert rc == 0, out + err
+    assert "Theorem 1: not applicable" in out and "symmetric" in out and "|v| <= 0.09998" in out
+    assert out.strip().endswith("guaranteed: the run satisfies every guarantee that applies")
 
 
 MULTI = """t_final = 10.0

@@ -268,16 +268,19 @@ def _theorem_rows(sc: Scenario) -> list[tuple[str, str]]:
             ("guaranteed region |x(0)| <=", _fmt_num(g.region))]
 
 
-# Exit status of ``neurospike guarantee``, for scripts.
-GUARANTEED, VIOLATED, NOT_GUARANTEED = 0, 1, 3
+# Exit status of ``neurospike guarantee``, for scripts (2, as for every command, is bad input).
+GUARANTEED, VIOLATED, NOT_GUARANTEED, NOT_CHECKED = 0, 1, 3, 4
+STATUS_WORDS = {GUARANTEED: "guaranteed", VIOLATED: "violated", NOT_GUARANTEED: "nothing guaranteed",
+                NOT_CHECKED: "not checked"}
 
 
 def _cmd_guarantee(args: argparse.Namespace) -> int:
     """Theorem 1 and the analogue-equivalent bound for a scenario, beside the figures of its run.
 
-    Exit status: 0 when at least one guarantee applies and the run satisfies every one that
-    applies, 1 when a guarantee that applies is violated by the run, 3 when nothing is
-    guaranteed (2, as everywhere, for bad input).
+    Exit status: 0 when at least one guarantee applies to the run and the run is proved to
+    satisfy every one that applies; 1 when the run violates one; 3 when nothing is guaranteed;
+    4 when nothing is violated but a guarantee that applies could not be checked on this run
+    (it ends before the settling time); 2, as everywhere, for bad input.
     """
     sc = _load(args.scenario)
     x0 = sc.x0()
@@ -290,46 +293,65 @@ def _cmd_guarantee(args: argparse.Namespace) -> int:
     # The run's own figures beside the guaranteed ones: a guarantee is only worth what it
     # predicts about runs like this one.
     emp = theory.empirical(run, steady_from=sc.steady_state[0]) if report is not None else None
-    signals = sc.disturbance is not None or sc.noise is not None
-    bound = theory.practical_bound(sc.plant, list(sc.pairs), x0, sc.initial_potentials)
-    check = bound.check(run) if bound.covered and not signals else None
+    bound = theory.practical_bound(sc.plant, list(sc.pairs), x0, sc.initial_potentials,
+                                   disturbance=sc.disturbance, disturbance_matrix=sc.disturbance_matrix,
+                                   noise=sc.noise)
+    check = bound.check(run) if bound.covered else None
 
     verdicts = []
-    if report is not None and report.holds:
-        verdicts.append(theory.certify(run, report).ok)
+    theorem_cert = theory.certify(run, report) if report is not None and report.holds else None
+    # Theorem 1 speaks only of undisturbed runs from zero potentials inside its region: its
+    # verdict counts only when every hypothesis holds for this run.
+    theorem_applies = theorem_cert is not None and theorem_cert.preconditions_hold
+    if theorem_applies:
+        assert theorem_cert is not None
+        verdicts.append(GUARANTEED if theorem_cert.ok else VIOLATED)
     if check is not None:
-        verdicts.append(check.ok)
-    status = NOT_GUARANTEED if not verdicts else (GUARANTEED if all(verdicts) else VIOLATED)
+        verdicts.append({"guaranteed": GUARANTEED, "violated": VIOLATED, "not checked": NOT_CHECKED}[check.status])
+    if not verdicts:
+        status = NOT_GUARANTEED
+    elif VIOLATED in verdicts:
+        status = VIOLATED
+    elif NOT_CHECKED in verdicts:
+        status = NOT_CHECKED
+    else:
+        status = GUARANTEED
 
     if args.json:
         out: dict[str, Any] = {
             "theorem1": dataclasses.asdict(report) if report is not None else {"not_applicable": theorem_error},
+            "theorem1_applies_to_run": theorem_applies,
             "empirical": dataclasses.asdict(emp) if emp is not None else None,
             "practical_bound": {
                 "covered": bound.covered, "reason": bound.reason, "hurwitz": bound.hurwitz,
                 "ultimate_inf": bound.ultimate_inf, "ultimate": bound.ultimate.tolist(),
-                "certified_error": bound.certified_error, "settling_time": bound.settling_time,
-                "norm": bound.norm, "method": bound.method},
+                "rigorous": bound.rigorous, "certified_error": bound.certified_error,
+                "disturbance_bound": bound.disturbance_bound.tolist(), "noise_bound": bound.noise_bound.tolist(),
+                "settling_time": bound.settling_time, "norm": bound.norm, "method": bound.method},
             "practical_check": None if check is None else {
-                "ok": check.ok, "tightness": check.tightness, "points": check.points},
-            "status": {GUARANTEED: "guaranteed", VIOLATED: "violated", NOT_GUARANTEED: "not guaranteed"}[status],
+                "ok": check.ok, "status": check.status, "tightness": check.tightness, "points": check.points,
+                "max_transient_ratio": check.max_transient_ratio, "ultimate_checked": check.ultimate_checked},
+            "status": STATUS_WORDS[status],
         }
-        print(json.dumps(out, indent=2, default=str))
+        print(json.dumps(_json_safe(out), indent=2, default=str))
         return status
     if report is not None:
         print(theory.format_guarantee(report, empirical=emp))
+        if theorem_cert is not None and not theorem_applies:
+            failed = [c.name for c in theorem_cert.preconditions if not c.holds]
+            print(f"  (Theorem 1 is not checked against this run: its hypotheses fail for it: {', '.join(failed)})")
     else:
         print(f"Theorem 1: not applicable ({theorem_error})")
     print()
     print(bound)
-    if signals and bound.covered:
-        print("  (not checked against this run: it has a disturbance or measurement noise, which the bound does not cover)")
     if check is not None:
         print(check)
     print()
     print({GUARANTEED: "guaranteed: the run satisfies every guarantee that applies",
            VIOLATED: "VIOLATED: the run breaks a guarantee that applies",
-           NOT_GUARANTEED: "nothing is guaranteed for this scenario"}[status])
+           NOT_GUARANTEED: "nothing is guaranteed for this scenario",
+           NOT_CHECKED: "not checked: nothing is violated, but the run is too short to check every guarantee "
+                        "that applies (it ends before the settling time)"}[status])
     return status
 
 
@@ -385,8 +407,9 @@ def add_run_parsers(sub: Any) -> None:
                         description="Print the guarantees for SCENARIO: the paper's Theorem 1 (scalar plants) "
                                     "and the global bound of the analogue-equivalent loop (any plant), each "
                                     "checked against the scenario's run.",
-                        epilog="exit status: 0 a guarantee applies and the run satisfies all that apply; "
-                               "1 the run violates one; 3 nothing is guaranteed; 2 bad input")
+                        epilog="exit status: 0 guaranteed (a guarantee applies and the run is proved to satisfy all "
+                               "that apply); 1 violated; 2 bad input; 3 nothing guaranteed; 4 not checked (the run "
+                               "ends before the settling time)")
     gu.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     gu.add_argument("--json", action="store_true", help="print as JSON")
     gu.set_defaults(func=_cmd_guarantee)

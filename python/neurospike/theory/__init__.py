@@ -130,7 +130,9 @@ from .plants import guarantee_for
 from .records import Certificate, Condition, Design, Empirical, Explanation, Guarantee
 from .reports import explain, format_guarantee
 from .runs import certify, empirical
-from .analog import AnalogEquivalent, BoundCheck, PracticalBound, analog_equivalent, practical_bound
+from .analog import AnalogEquivalent, analog_equivalent
+from .arc_check import BoundCheck
+from .bound import PracticalBound, practical_bound
 from .gain_design import GainDesign, design, design_from_gain
 from .l1 import l1_norms
 

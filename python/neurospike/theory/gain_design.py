@@ -17,7 +17,8 @@ import numpy as np
 from ..neurons import NeuronPair
 from ..plant import Plant, as_plant
 from . import formulas
-from .analog import AnalogEquivalent, PracticalBound, analog_equivalent, practical_bound
+from .analog import AnalogEquivalent, analog_equivalent
+from .bound import PracticalBound, practical_bound
 from .records import Design
 
 __all__ = ["GainDesign", "design", "design_from_gain"]
@@ -140,7 +141,7 @@ def design_from_gain(plant, K, *, threshold: float | None = None, ultimate_bound
                      for k, (i, o, g) in enumerate(links))
 
     def unit(mu):
-        return practical_bound(plant, make(mu, 1.0), rtol=1e-4).ultimate_inf
+        return practical_bound(plant, make(mu, 1.0), rtol=1e-4, rigorous=False).ultimate_inf
 
     if mus is None:
         from scipy.optimize import minimize_scalar  # a fifth of a second to import: only here
@@ -168,6 +169,13 @@ def design_from_gain(plant, K, *, threshold: float | None = None, ultimate_bound
         raise ValueError(f"the threshold must be finite and > 0, got {delta}")
     pairs = make(mus, delta)
     bound = practical_bound(plant, pairs, initial_state)
+    if ultimate_bound is not None and bound.ultimate_inf > ultimate_bound:
+        # The search ran on the floating-point norms; the rigorous bound may sit a hair above
+        # the target. The bound is linear in delta: scale once more, with room for the
+        # enclosure's own width.
+        delta *= float(ultimate_bound) / bound.ultimate_inf * (1 - 1e-5)
+        pairs = make(mus, delta)
+        bound = practical_bound(plant, pairs, initial_state)
     return GainDesign(plant=plant, pairs=pairs, K=Km, analog=bound.analog, bound=bound, unit_bound=ub1)
 
 

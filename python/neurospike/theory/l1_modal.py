@@ -9,8 +9,8 @@ Method. Arb encloses the eigenvalues ``lambda_k`` and a matrix of right eigenvec
 (C R)_{ik} (R^{-1} B)_{kj} e^{lambda_k t}`` exactly, every factor a ball. Each entry is a real
 sum of exponentials ``f``, integrated in closed form (``F = sum a_k e^{lambda_k t} / lambda_k``)
 on every piece where its sign is proved constant: there ``int |f| = |F(e) - F(s)|``. A piece is
-proved sign-definite when 0 lies outside the centred form ``f(m) + [-w/2, w/2] f'([s, e])``, or
-when ``f'`` excludes 0 on it and ``f(s)``, ``f(e)`` have one strict sign. The pieces come from
+proved sign-definite when 0 lies outside the centred form ``f(m) + f'(m) [-r, r] + f''([s, e]) [0, r^2/2]``
+(``r = w/2``), or when ``f'`` excludes 0 on it and ``f(s)``, ``f(e)`` have one strict sign. The pieces come from
 the zeros of f located in floating point (they only guide the partition; a wrong guess costs
 tightness, never validity), plus a geometric grid, bisected where the proof fails. A piece
 still undecided after ``max_depth`` halvings gets ``|F(e) - F(s)|`` below and ``w sup |f|``
@@ -26,13 +26,29 @@ from typing import Any, Optional
 
 import numpy as np
 
-__all__ = ["L1Enclosure", "l1_enclosure", "to_arb_mat", "upper", "lower"]
+__all__ = ["L1Enclosure", "l1_enclosure", "precision", "to_arb_mat", "upper", "lower"]
 
 
 def _flint() -> Any:
     import flint  # python-flint: imported where the rigorous bound is computed
 
     return flint
+
+
+class precision:
+    """``with precision(bits):`` Arb's working precision for a block, restored after it."""
+
+    def __init__(self, bits: int = 128) -> None:
+        self.bits = bits
+
+    def __enter__(self) -> "precision":
+        fl = _flint()
+        self.old = fl.ctx.prec
+        fl.ctx.prec = max(self.bits, self.old)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        _flint().ctx.prec = self.old
 
 
 def to_arb_mat(M) -> Any:
@@ -114,7 +130,7 @@ def _float_zeros(lam: np.ndarray, a: np.ndarray, T: float) -> tuple[list, np.nda
     return sorted(set(zeros.tolist())), dt
 
 
-def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 20_000, max_depth: int = 40,
+def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 4000, max_depth: int = 40,
                  prec: int = 128) -> Optional[L1Enclosure]:
     """Enclose the L1 norms of the entries of ``C e^{At} B`` (Hurwitz A), or None.
 
@@ -138,13 +154,12 @@ def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 20_000, max_d
         None when Arb cannot isolate every eigenvalue (a repeated or nearly repeated one) or
         cannot prove them all in the open left half-plane.
     """
-    fl = _flint()
-    old = fl.ctx.prec
-    fl.ctx.prec = prec
-    try:
-        return _enclose(fl, A, C, B, rtol, max_pieces, max_depth)
-    finally:
-        fl.ctx.prec = old
+    for bits in (prec, 2 * prec):  # wide balls stall the proofs: once more at twice the precision
+        with precision(bits):
+            out = _enclose(_flint(), A, C, B, rtol, max_pieces, max_depth)
+        if out is None or out.pieces < max_pieces:
+            break
+    return out
 
 
 def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
@@ -191,17 +206,19 @@ def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
             cache[t] = ((CR * D) * LB, (CR * DI) * LB)
         return cache[t]
 
-    def on(s, e):  # f at the midpoint, f' and f on the ball [s, e]
+    def on(s, e):  # f on [s, e] and f' on it, by second-order centred forms about the midpoint
         ball = arb(s).union(arb(e))
         m = 0.5 * (s + e)
-        D, DP = acb_mat(n, n), acb_mat(n, n)
+        D, D1, D2 = acb_mat(n, n), acb_mat(n, n), acb_mat(n, n)
         for k in range(n):
-            D[k, k] = (lam[k] * acb(m)).exp()
-            DP[k, k] = lam[k] * (lam[k] * acb(ball)).exp()
-        fm, dfb = (CR * D) * LB, (CR * DP) * LB
-        half = acb(arb(0, max(e - m, m - s) * (1 + 2.0**-50)))  # |t - m| <= this on [s, e]
-        return fm + dfb * half, dfb
-
+            em = (lam[k] * acb(m)).exp()
+            D[k, k], D1[k, k] = em, lam[k] * em
+            D2[k, k] = lam[k] * lam[k] * (lam[k] * acb(ball)).exp()
+        fm, f1, f2 = (CR * D) * LB, (CR * D1) * LB, (CR * D2) * LB
+        r = max(e - m, m - s) * (1 + 2.0**-50)  # |t - m| <= r on [s, e]
+        # Point values carry only rounding, so the modes' cancellation (an entry near zero made
+        # of large terms) costs nothing there; only f'' is taken over the ball.
+        return fm + f1 * acb(arb(0, r)) + f2 * acb(arb(r * r / 4, r * r / 4)), f1 + f2 * acb(arb(0, r))
     lo = [[arb(0) for _ in range(q)] for _ in range(p)]
     hi = [[arb(0) for _ in range(q)] for _ in range(p)]
     everyone = [(i, j) for i in range(p) for j in range(q)]

@@ -10,7 +10,8 @@ import numpy as np
 from ..arc import bound_is_exact, inter_spike_times, jump_sides, ultimate_bound
 from ..errors import NotApplicableError
 from ..validation import finite_real
-from .analog import BoundCheck, PracticalBound
+from .arc_check import BoundCheck
+from .bound import PracticalBound
 from .plants import scalar_abc, symmetric_params
 from .records import Certificate, Condition, Empirical, Guarantee, fmt_value, leq
 
