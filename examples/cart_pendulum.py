@@ -29,11 +29,12 @@ K, _, _ = ct.lqr(A, B, np.diag([1.0, 1.0, 10.0, 1.0]), [[1.0]])
 x0 = [0.0, 0.0, 0.1, 0.0]                          # pole 0.1 rad (5.7 degrees) off upright
 
 design = ns.design(plant, gain=K, ultimate_bound=0.2, initial_state=x0)
-res = ns.simulate(design.plant, list(design.pairs), t_final=10.0, initial_state=x0)
-check = design.bound.check(res)                    # the run against the guaranteed bounds
+t_final = float(np.ceil(design.bound.settling_time)) + 1.0   # long enough to check the ultimate bound too
+res = ns.simulate(design.plant, list(design.pairs), t_final=t_final, initial_state=x0)
+check = design.bound.check(res)                    # the run against the guaranteed bounds, on the whole arc
 
 if __name__ == "__main__":
     print(design)
-    print(res.summary(window_start=5.0))
+    print(res.summary(window_start=t_final / 2))
     print(check)
-    save(res, "cart_pendulum", (5.0, 10.0), out_dir())
+    save(res, "cart_pendulum", (t_final / 2, t_final), out_dir())

@@ -211,9 +211,9 @@ input = 0
 
 def test_guarantee_of_a_multi_state_scenario_and_its_exit_status(tmp_path, capsys):
     good = tmp_path / "good.toml"
-    good.write_text(MULTI.format(a0=0.3))  # A_cl = A - [[0, 0], [3, 2]]: Hurwitz
+    good.write_text(MULTI.format(a0=0.3).replace("t_final = 10.0", "t_final = 20.0"))  # A_cl Hurwitz
     rc, out, err = run_cli(["guarantee", str(good)], capsys)
-    assert rc == 0, out + err
+    assert rc == 0, out + err  # the run outlasts the settling time (18.6 s)
     assert "A_cl Hurwitz" in out and "run vs practical bound" in out
     rc, out, _ = run_cli(["guarantee", str(good), "--json"], capsys)
     doc = json.loads(out)

@@ -15,8 +15,10 @@ from neurospike.cli import main
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SCENARIOS = sorted(EXAMPLES.glob("*.toml"))
 SCRIPTS = sorted(p for p in EXAMPLES.glob("*.py") if not p.name.startswith("_"))
-# neurospike guarantee's exit status for each scenario: 0 guaranteed and satisfied, 3 nothing applies
-GUARANTEE_STATUS = {"paper": 0, "dc_motor": 0, "quadruple_tank": 0, "paper_noisy": 3}
+# neurospike guarantee's exit status for each scenario: 0 guaranteed and satisfied (paper_noisy:
+# under its disturbance and noise), 4 not checked (the 300 s quadruple-tank run ends before the
+# bound's settling time, 535 s)
+GUARANTEE_STATUS = {"paper": 0, "dc_motor": 0, "quadruple_tank": 4, "paper_noisy": 0}
 
 
 def test_every_example_is_tested():
@@ -71,8 +73,9 @@ def test_script_runs_and_writes_files(script, tmp_path, monkeypatch, capsys):
     assert (tmp_path / f"{script.stem}.png").stat().st_size > 10_000
     final = np.max(np.abs(res.final_state))
     if script.stem == "cart_pendulum":
-        # the design's guarantee holds at every point of the run, and the pole is back upright
-        assert g["check"].ok
+        # the design's guarantee holds on the whole arc (the run outlasts the settling time), and
+        # the pole is back upright
+        assert g["check"].ok and g["check"].ultimate_checked and res.t_end >= g["design"].bound.settling_time
         assert g["design"].bound.covered
         assert abs(res.final_state[2]) < 0.01
     else:

@@ -1,0 +1,272 @@
+"""The practical bound under disturbance and noise, rigorous, cheap on stiff plants, checked on the whole arc.
+
+References are independent of the package: closed forms evaluated in mpmath from the exact
+doubles of the inputs, and dense exact samples of the engine's own runs (the arc, not the bound).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+import neurospike as ns
+from neurospike.cli import main
+from neurospike.theory import bound as bd
+from neurospike.theory import l1_modal
+
+PAPER_PLANT = ns.Plant([[1.0]], [[1.0]], [[1.0]])
+
+
+# --------------------------------------------------------------------------- stiff plants
+
+
+def _stiff_loop(fast: float = 100.0):
+    plant = ns.Plant(np.diag([0.5, 0.0]), np.eye(2), np.eye(2))
+    pairs = [ns.NeuronPair(alpha=0.501 * 0.05, mu=0.3, delta=0.05, output=0, input=0),
+             ns.NeuronPair(alpha=fast * 0.02, mu=0.5, delta=0.02, output=1, input=1)]
+    return plant, pairs
+
+
+def _decoupled_exact(plant, pairs):
+    """Exact ultimate bound of decoupled scalar symmetric loops (pair k on state k), in mpmath.
+
+    x_k = eta_k + g s_k, eta_k' = lam eta_k + g (lam + mu) s_k with lam = a - g, s in [-Delta, Delta]
+    with xi in [0, Delta]: eta_inf = 0 and the bound is
+    Delta/2 * 2 (g + g |lam + mu| / |lam|) = alpha (1 + |lam + mu| / |lam|).
+    """
+    mp.mp.dps = 40
+    out = []
+    for k, p in enumerate(pairs):
+        a = mp.mpf(float(plant.A[k, k]))
+        g = mp.mpf(p.alpha[0]) / mp.mpf(p.delta[0])
+        lam = a - g
+        out.append(mp.mpf(p.alpha[0]) * (1 + abs(lam + mp.mpf(p.mu[0])) / abs(lam)))
+    return out
+
+
+def test_stiff_plant_is_tight_and_cheap():
+    plant, pairs = _stiff_loop()
+    b = bd.practical_bound(plant, pairs, initial_state=[1.0, -1.0])
+    exact = _decoupled_exact(plant, pairs)
+    assert b.covered and b.rigorous
+    for u, e in zip(b.ultimate, exact):  # an enclosure from above, and tight (1.5x was the target)
+        assert mp.mpf(float(u)) >= e and u <= float(e) * (1 + 1e-5), (u, e)
+    assert float(exact[0]) == pytest.approx(7.515, rel=1e-4) and float(exact[1]) == pytest.approx(3.99, rel=1e-4)
+
+
+@pytest.mark.parametrize("fast", [1e2, 1e4, 1e6, 1e8])
+def test_l1_cost_does_not_grow_with_stiffness(fast):
+    """A_cl = diag(-0.001, -fast): the pieces proved stay few, the norms exact to rtol."""
+    A = np.diag([-0.001, -fast])
+    enc = l1_modal.l1_enclosure(l1_modal.to_arb_mat(A), l1_modal.to_arb_mat(np.eye(2)),
+                                l1_modal.to_arb_mat(np.array([[0.3, 0.0], [0.0, 2.0]])))
+    assert enc is not None and enc.pieces < 500
+    assert enc.lo[0, 0] <= 300.0 <= enc.hi[0, 0] and enc.hi[0, 0] <= 300.0 * (1 + 1e-6)
+    ref = float(mp.mpf(2.0) / mp.mpf(fast))
+    assert enc.lo[1, 1] <= ref <= enc.hi[1, 1] <= ref * (1 + 1e-6)
+    assert enc.hi[0, 1] < 1e-20 and enc.hi[1, 0] < 1e-20  # structural zeros stay zero
+
+
+def test_repeated_eigenvalue_falls_back_and_says_so():
+    plant = ns.Plant(np.diag([0.2, 0.2]), np.eye(2), np.eye(2))  # two identical decoupled loops
+    pairs = [ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1, output=k, input=k) for k in range(2)]
+    b = bd.practical_bound(plant, pairs)
+    assert b.covered and not b.rigorous and "floating-point march" in b.method
+    assert "computed in floating point, with an error estimate" in str(b)
+    exact = _decoupled_exact(plant, pairs)
+    assert b.ultimate == pytest.approx([float(e) for e in exact], rel=1e-4)  # the march's own rtol
+    assert all(u >= float(e) for u, e in zip(b.ultimate, exact))
+
+
+# --------------------------------------------------------------------------- disturbance and noise
+
+
+def test_disturbance_and_noise_add_their_l1_gains_exactly():
+    """Scalar loop, symmetric pair: the gains from v and w are closed forms."""
+    pair = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
+    base = bd.practical_bound(PAPER_PLANT, pair)
+    V, W = 0.07, 0.03
+    b = bd.practical_bound(PAPER_PLANT, pair, disturbance=V, noise=W)
+    # eta' = -4 eta + ... + v - 5 w: ||e^{-4t}||_1 = 1/4, so the x bound grows by V/4 + 5 W/4.
+    mp.mp.dps = 30
+    extra = mp.mpf(V) / 4 + 5 * mp.mpf(W) / 4
+    assert b.ultimate_inf - base.ultimate_inf == pytest.approx(float(extra), rel=1e-6)
+    assert b.rigorous and mp.mpf(b.ultimate_inf) >= mp.mpf("0.9375") + extra
+    sig = ns.PiecewiseLinear([0.0, 1.0, 2.0], [0.0, -V, 0.02])
+    assert bd.practical_bound(PAPER_PLANT, pair, disturbance=sig).disturbance_bound.tolist() == [V]
+    with pytest.raises(ValueError, match="noise"):
+        bd.practical_bound(PAPER_PLANT, pair, noise=[-1.0])
+    with pytest.raises(ValueError, match="disturbance_matrix"):
+        bd.practical_bound(PAPER_PLANT, pair, disturbance_matrix=[[1.0]])
+
+
+def test_paper_noisy_scenario_is_bounded_and_checked():
+    sc = ns.load_scenario("paper-noisy")
+    b = bd.practical_bound(sc.plant, list(sc.pairs), sc.x0(), disturbance=sc.disturbance,
+                           disturbance_matrix=sc.disturbance_matrix, noise=sc.noise)
+    assert b.covered and b.rigorous and 0 < b.small_gain < 1 and "disturbance and noise" in b.method
+    run = sc.simulate(record_events=True)
+    c = b.check(run)
+    assert c.bound is b  # the run's signals stay within the sups the bound was computed for
+    assert c.ok and c.ultimate_checked and c.max_transient_ratio <= 1
+
+
+def _random_disturbed(rng):
+    n, m = int(rng.integers(1, 5)), int(rng.integers(1, 3))
+    ni, no = int(rng.integers(1, 3)), int(rng.integers(1, 3))
+    B, C = rng.normal(size=(n, ni)), rng.normal(size=(no, n))
+    links = [(int(rng.integers(ni)), int(rng.integers(no))) for _ in range(m)]
+    g = np.exp(rng.uniform(np.log(0.3), np.log(3.0), size=m))
+    K = np.zeros((ni, no))
+    for k, (i, o) in enumerate(links):
+        K[i, o] += g[k]
+    M = rng.normal(size=(n, n)) / np.sqrt(n)
+    M -= (np.max(np.linalg.eigvals(M).real) + rng.uniform(0.3, 2.0)) * np.eye(n)
+    pairs = []
+    for k, (i, o) in enumerate(links):
+        d = float(rng.uniform(0.02, 0.2))
+        if rng.random() < 0.6:
+            pairs.append(ns.NeuronPair(alpha=g[k] * d, mu=float(rng.uniform(0, 2)), delta=d, output=o, input=i))
+        else:
+            dd, e = d * rng.uniform(0.5, 2.0, size=2), float(rng.uniform(-0.1, 0.1))
+            pairs.append(ns.NeuronPair(alpha=tuple(g[k] * np.array([1 + e, 1 - e]) * dd),
+                                       mu=tuple(rng.uniform(0, 2, size=2)), delta=tuple(dd), output=o, input=i))
+    plant = ns.Plant(M + B @ K @ C, B, C)
+    x0 = rng.normal(size=n)
+    x0 *= 10.0 / np.abs(x0).max()
+    q = int(rng.integers(1, 3))
+    amp = float(rng.uniform(0.01, 0.5))
+    v = ns.PiecewiseLinear.uniform_random(60.0, float(rng.uniform(0.01, 0.5)), amp, channels=q,
+                                          seed=int(rng.integers(1 << 30)))
+    w = ns.PiecewiseLinear.uniform_random(60.0, 0.05, 0.2 * amp, channels=no, seed=int(rng.integers(1 << 30)))
+    return plant, tuple(pairs), x0, v, rng.normal(size=(n, q)), w
+
+
+def test_random_disturbed_plants_never_exceed_the_bounds_on_the_dense_arc():
+    """A subset of tools/bench_guarantees.py (which runs 200+): 0 violations, every run decided."""
+    rng = np.random.default_rng(11)
+    checked = 0
+    while checked < 20:
+        plant, pairs, x0, v, E, w = _random_disturbed(rng)
+        b = bd.practical_bound(plant, pairs, x0, disturbance=v, disturbance_matrix=E, noise=w)
+        if not b.covered:
+            assert "small-gain" in b.reason
+            continue
+        t_final = float(min(max(1.2 * b.settling_time, 5.0), 60.0))
+        res = ns.simulate(plant, pairs, t_final, x0, disturbance=v, disturbance_matrix=E, noise=w, max_jumps=50_000)
+        c = b.check(res)
+        assert not c.violated and c.ok_transient and c.ok_dwell, f"plant {checked}:\n{c}"
+        assert c.ok == (res.t_end >= b.settling_time)
+        checked += 1
+
+
+# --------------------------------------------------------------------------- the whole arc
+
+
+def test_check_sees_peaks_between_jumps():
+    """A lightly damped oscillator: its peaks lie inside flow intervals, not at jump sides."""
+    A = np.array([[-0.3, 4.0], [-4.0, -0.3]])
+    plant = ns.Plant(A + np.array([[0.0], [1.0]]) @ np.array([[0.6, 0.0]]), [[0.0], [1.0]], [[1.0, 0.0]])
+    pair = ns.NeuronPair(alpha=0.02, mu=0.0, delta=0.1, output=0, input=0)
+    b = bd.practical_bound(plant, pair, initial_state=[2.0, 0.0])
+    assert b.covered
+    res = ns.simulate(plant, pair, t_final=max(1.1 * b.settling_time, 10.0), initial_state=[2.0, 0.0])
+    arc = res.hybrid_arc()
+    fine = res.sample(np.linspace(b.settling_time, res.t_end, 200_001)).states
+    true_peak = np.abs(fine).max(axis=1)
+    sides = np.abs(arc.states[:, arc.time >= b.settling_time]).max(axis=1)
+    c = b.check(res)
+    assert c.ok
+    assert np.all(c.observed_after_upper >= true_peak)            # proved sup >= the dense samples'
+    assert np.all(c.observed_after <= true_peak * (1 + 1e-12))    # and attained at samples
+    assert np.all(c.observed_after_upper <= true_peak * (1 + 1e-3))
+    assert np.max(true_peak / np.maximum(sides, 1e-300)) > 1.01   # jump sides alone miss it
+    # A bound between the jump-side maximum and the true peak is reported violated.
+    lim = float((sides.max() + true_peak.max()) / 2)
+    tight = dataclasses.replace(b, ultimate=np.full(2, lim), ultimate_inf=lim, settle_rtol=0.0)
+    assert tight.check(res).violated and tight.check(res).status == "violated"
+
+
+def test_potentials_above_threshold_fire_first_and_are_covered():
+    pair = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
+    b = bd.practical_bound(PAPER_PLANT, pair, [2.0], [[0.35, 0.0]])
+    assert b.covered and b.initial_firings == 1
+    res = ns.simulate(PAPER_PLANT, pair, t_final=10.0, initial_state=[2.0], initial_potentials=[[0.35, 0.0]])
+    assert res.spikes.time[0] == 0.0 and res.sample([0.0]).states[0, 0] == 1.5  # fired at t = 0
+    c = b.check(res)
+    assert c.ok, str(c)
+
+
+# --------------------------------------------------------------------------- neurospike guarantee
+
+
+def _toml(tmp_path, name, body):
+    p = tmp_path / name
+    p.write_text(body)
+    return str(p)
+
+
+SCALAR = """t_final = {t}
+initial_state = [{x0}]
+{extra}
+[plant]
+A = 1.0
+B = 1.0
+C = 1.0
+[[pairs]]
+alpha = 0.5
+mu = 0.5
+delta = 0.1
+"""
+
+
+def test_guarantee_exit_status_table(tmp_path, capsys, monkeypatch):
+    def status(path, *more):
+        rc = main(["guarantee", path, *more])
+        return rc, capsys.readouterr()
+
+    # 0 guaranteed: the run outlasts the settling time and satisfies every bound.
+    rc, out = status(_toml(tmp_path, "ok.toml", SCALAR.format(t=10.0, x0=20.0, extra="")))
+    assert rc == 0, out.out
+    # 4 not checked: the same loop run for 1 s (settling time 1.9 s) is not a pass.
+    rc, out = status(_toml(tmp_path, "short.toml", SCALAR.format(t=1.0, x0=20.0, extra="")))
+    assert rc == 4 and "ultimate bound not checked" in out.out and out.out.strip().startswith("Theorem 1")
+    # 3 nothing guaranteed: A_cl = 1 - 0.5 is not Hurwitz.
+    rc, out = status(_toml(tmp_path, "weak.toml", SCALAR.format(t=5.0, x0=1.0, extra="").replace(
+        "alpha = 0.5", "alpha = 0.05")))
+    assert rc == 3 and "nothing is guaranteed" in out.out
+    # 2 bad input.
+    rc, out = status(str(tmp_path / "missing.toml"))
+    assert rc == 2 and "error" in out.err
+    # Potentials above threshold: a valid scenario, not bad input.
+    rc, out = status(_toml(tmp_path, "fired.toml", SCALAR.format(t=10.0, x0=2.0,
+                                                              extra="initial_potentials = [[0.35, 0.0]]")))
+    assert rc == 0, out.out + out.err
+    # 1 violated: the same run against a bound ten times too small.
+    real = ns.theory.practical_bound
+
+    def shrunk(*a, **k):
+        b = real(*a, **k)
+        return dataclasses.replace(b, ultimate=b.ultimate / 10, ultimate_inf=b.ultimate_inf / 10)
+
+    monkeypatch.setattr(ns.theory, "practical_bound", shrunk)
+    rc, out = status(_toml(tmp_path, "ok.toml", SCALAR.format(t=10.0, x0=20.0, extra="")))
+    assert rc == 1 and "VIOLATED" in out.out
+
+
+def test_theorem_1_is_not_counted_on_disturbed_runs(tmp_path, capsys):
+    # x0 = 0.3 inside Theorem 1's region (delta = 0.01 satisfies its threshold condition).
+    body = SCALAR.format(t=20.0, x0=0.3, extra="").replace("delta = 0.1", "delta = 0.01")
+    clean = _toml(tmp_path, "clean.toml", body)
+    rc = main(["guarantee", clean, "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["theorem1"]["conditions"] and doc["theorem1_applies_to_run"] is True and rc == 0
+    noisy = _toml(tmp_path, "noisy.toml", body + "[disturbance]\nrandom = { step = 0.01, amplitude = 0.05, seed = 1 }\n")
+    rc = main(["guarantee", noisy, "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["theorem1_applies_to_run"] is False
+    assert doc["practical_bound"]["disturbance_bound"][0] > 0 and doc["status"] == "guaranteed" and rc == 0
