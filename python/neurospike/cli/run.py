@@ -299,12 +299,15 @@ def _cmd_guarantee(args: argparse.Namespace) -> int:
     check = bound.check(run) if bound.covered else None
 
     verdicts = []
-    theorem_cert = theory.certify(run, report) if report is not None and report.holds else None
+    theorem_cert: theory.Certificate | None = None
+    if report is not None and report.holds:
+        cert = theory.certify(run, report)
+        assert isinstance(cert, theory.Certificate)  # a Guarantee gives a Certificate
+        theorem_cert = cert
     # Theorem 1 speaks only of undisturbed runs from zero potentials inside its region: its
     # verdict counts only when every hypothesis holds for this run.
     theorem_applies = theorem_cert is not None and theorem_cert.preconditions_hold
-    if theorem_applies:
-        assert theorem_cert is not None
+    if theorem_cert is not None and theorem_applies:
         verdicts.append(GUARANTEED if theorem_cert.ok else VIOLATED)
     if check is not None:
         verdicts.append({"guaranteed": GUARANTEED, "violated": VIOLATED, "not checked": NOT_CHECKED}[check.status])

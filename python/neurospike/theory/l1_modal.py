@@ -108,7 +108,7 @@ def _cfloat(M) -> np.ndarray:
 
 def _float_zeros(lam: np.ndarray, a: np.ndarray, T: float) -> tuple[list, np.ndarray]:
     """Approximate sign changes of every entry (p, q) of sum_k a_k e^{lam_k t} on [0, T]."""
-    pieces = [np.geomspace(max(1e-4 / np.abs(lam).max(), T * 1e-12), T, 200), [0.0]]
+    pieces: list[np.ndarray] = [np.geomspace(max(1e-4 / np.abs(lam).max(), T * 1e-12), T, 200), np.zeros(1)]
     for lk in lam:
         h, Tk = 0.3 / abs(lk), min(T, 40.0 / abs(lk.real))
         pieces.append(np.linspace(0.0, Tk, int(min(max(Tk / h, 2), 5000)) + 1))
