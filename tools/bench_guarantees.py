@@ -63,6 +63,7 @@ def run(plants: int, seed: int, signals: bool) -> dict:
     rng = np.random.default_rng(seed)
     done, skipped, violations, undecided, short = 0, 0, 0, 0, 0
     ratios, sampled, tight, t_bound, t_check, rigorous = [], [], [], [], [], 0
+    missed = []  # multi-state runs: how far below the dense-arc peak the jump sides alone stay
     while done < plants:
         plant, pairs, x0, sig = random_loop(rng, signals)
         t0 = time.perf_counter()
@@ -85,12 +86,18 @@ def run(plants: int, seed: int, signals: bool) -> dict:
         sampled.append(c.max_transient_ratio_sampled)
         if c.ultimate_checked and np.max(np.linalg.eigvals(plant.A).real) > 0 and np.isfinite(c.tightness):
             tight.append(c.tightness)
+        if plant.nstates > 1 and c.ultimate_checked and np.max(c.observed_after) > 0:
+            arc = res.hybrid_arc()
+            sides = np.abs(arc.states[:, arc.time >= c.settling_time]).max()
+            missed.append(1.0 - sides / float(np.max(c.observed_after)))
     t = np.array(tight)
     return {"plants": done, "signals": signals, "not_covered": skipped, "violations": violations,
             "undecided": undecided, "ended_before_settling": short, "rigorous": rigorous,
             "worst_transient_ratio_proved": float(max(ratios)), "worst_transient_ratio_sampled": float(max(sampled)),
             "tightness_unstable_count": int(t.size), "tightness_median": float(np.median(t)),
             "tightness_p90": float(np.percentile(t, 90)), "tightness_max": float(t.max()),
+            "multi_state_runs": len(missed), "jump_sides_miss_over_1pct": int(np.sum(np.array(missed) > 0.01)),
+            "jump_sides_miss_max": float(max(missed, default=0.0)),
             "bound_seconds_median": float(np.median(t_bound)), "check_seconds_median": float(np.median(t_check))}
 
 

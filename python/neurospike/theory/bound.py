@@ -139,7 +139,7 @@ class PracticalBound:
     norm : str
         ``ultimate_inf`` bounds ``limsup |x|_inf = limsup max_i |x_i|``; ``ultimate`` is per state.
     ultimate, ultimate_output : ndarray (n,), (m,)
-        ``limsup |x_i|`` and ``limsup |yt_k|`` (measured output) bounds.
+        ``limsup |x_i|`` and ``limsup |y_k|`` (``y = C x``, without the noise) bounds.
     rigorous : bool
         The ultimate bound is a rigorous enclosure (Arb); else computed in floating point.
     certified_error : float

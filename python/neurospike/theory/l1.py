@@ -1,9 +1,13 @@
-"""Certified peak-to-peak (L1) norms of an LTI system's impulse response.
+"""Peak-to-peak (L1) norms of an LTI system's impulse response, marched in floating point.
 
 ``l1_norms(A, C, B)`` brackets every entry of ``int_0^inf |C e^{At} B| dt`` from below and above:
-exact integrals on the pieces where an entry provably keeps its sign, a chord plus a bound on the
-second derivative elsewhere, and an exponential tail from a Lyapunov function. The bounds of
-:mod:`neurospike.theory.analog` are built on it.
+closed-form integrals on the pieces where an entry keeps its sign by the test below, a chord plus
+a bound on the second derivative elsewhere, and an exponential tail from a Lyapunov function.
+The arithmetic (expm, the Lyapunov solve, the chained products) runs in plain floating point,
+so the bracket is computed, with an error estimate, not proved: the rigorous enclosure is
+:func:`neurospike.theory.l1_modal.l1_enclosure`, and :mod:`neurospike.theory.bound` falls back
+to this march only where that one cannot isolate the eigenvalues (and says so). Its step is
+``0.5/||A||``, so a stiff A costs many steps.
 """
 
 from __future__ import annotations
@@ -72,9 +76,9 @@ def _pieces(E, tau, C, CA2, B, PsiB, bound2):
 
     ``h = (C e^{At} B)_ij``; ``|h''| <= M2`` on a step (``bound2`` turns the rows of
     ``C A^2 e^{A t}`` into M2), so ``|h - h_lin| <= M2 s (tau - s) / 2`` with ``h_lin`` the chord.
-    A step is certified when the chord stays further than ``M2 tau^2 / 8`` from zero: then h
+    A step passes the sign test when the chord stays further than ``M2 tau^2 / 8`` from zero: then h
     keeps its sign and ``int |h| = |int h|`` exactly. Otherwise ``int |h_lin| +- M2 tau^3 / 12``
-    brackets it. Returns (certified, |int h|, lower, upper), each (..., p, q).
+    brackets it. Returns (passed, |int h|, lower, upper), each (..., p, q).
     """
     H = C @ E @ B
     Ha, Hb = H[..., :-1, :, :], H[..., 1:, :, :]
@@ -91,12 +95,12 @@ def _pieces(E, tau, C, CA2, B, PsiB, bound2):
 
 
 def l1_norms(A, C, B, *, rtol: float = 1e-6, lyapunov=None, max_steps: int = 400_000):
-    """Certified bracket ``lo <= int_0^inf |(C e^{At} B)_ij| dt <= hi`` for Hurwitz A.
+    """Bracket ``lo <= int_0^inf |(C e^{At} B)_ij| dt <= hi`` for Hurwitz A (floating point).
 
     The time axis is cut into steps of ``0.5/||A||``. On a step where ``h = (C e^{At} B)_ij``
     provably keeps its sign (its chord is further from zero than a bound on the chord error
     from ``|h''|``), ``int |h| = |int h|``, computed exactly from ``int_0^tau e^{As} ds``. Other
-    steps are cut in 16; pieces still not certified get the chord's integral plus or minus the
+    steps are cut in 16; pieces still failing it get the chord's integral plus or minus the
     error bound (``M2 tau^3 / 12``). ``|h''|`` is bounded by the smaller of
     ``||c A^2 e^{At}||_2 ||b||_2 e^{||A|| tau}`` and the P-norm bound
     ``||c A^2 e^{At}||_{P^-1} ||b||_P``. The tail after the last step is bounded by

@@ -54,8 +54,9 @@ def certify(
     """Check a simulated run against a :class:`Guarantee`, point by point.
 
     Given a :class:`~neurospike.theory.PracticalBound` (from
-    :func:`~neurospike.theory.practical_bound`, any plant and any pairs) instead, the run is
-    checked against that bound at every jump side, and a
+    :func:`~neurospike.theory.practical_bound`, any plant and any pairs, with disturbance and
+    noise) instead, the run is checked against that bound on its whole arc (exact samples of
+    every flow interval and a proved bound on what lies between them), and a
     :class:`~neurospike.theory.BoundCheck` is returned (see ``PracticalBound.check``).
 
     State bound.  The bound :math:`\\gamma^j |x(0,0)| + 2|b|\\alpha` is
