@@ -202,7 +202,7 @@ def test_certified_l1_against_mpmath(case):
             assert hi[i, j] - lo[i, j] <= 1e-5 * ref
 
 
-# --------------------------------------------------------------------------- 200 random plants
+# --------------------------------------------------------------------------- random plants
 
 
 def _random_loop(rng):
@@ -233,7 +233,7 @@ def _random_loop(rng):
 def test_random_plants_never_exceed_the_bounds(record_property):
     rng = np.random.default_rng(2025)
     checks, unstable_tight, stable_open, windows = 0, [], 0, 0
-    while checks < 200:
+    while checks < 60:  # tools/bench_guarantees.py runs 210, with and without signals
         plant, pairs = _random_loop(rng)
         x0 = rng.normal(size=plant.nstates)
         x0 *= 50.0 / np.abs(x0).max()
@@ -259,8 +259,8 @@ def test_random_plants_never_exceed_the_bounds(record_property):
     record_property("tightness_max", float(t.max()))
     print(f"\nbound / observed after settling, open-loop unstable ({t.size}): median {np.median(t):.3g}, "
           f"max {t.max():.3g}; open-loop stable: {stable_open}; runs reaching settling: {windows}")
-    assert t.size >= 30 and stable_open >= 30
-    assert windows >= 180
+    assert t.size >= 8 and stable_open >= 8
+    assert windows >= 54
     assert np.median(t) < 4.0 and t.max() < 50.0
 
 
