@@ -195,11 +195,16 @@ def test_certified_l1_against_mpmath(case):
         A = M - (np.max(np.linalg.eigvals(M).real) + 0.3) * np.eye(5)
         C, B = rng.normal(size=(2, 5)), rng.normal(size=(5, 2))
     lo, hi = l1.l1_norms(A, C, B, rtol=1e-7)
+    enc = l1_modal.l1_enclosure(*(l1_modal.to_arb_mat(M) for M in (A, C, B)), rtol=1e-7)
+    assert enc is not None
     for i in range(C.shape[0]):
         for j in range(B.shape[1]):
             ref = _l1_mpmath(A, C[i], B[:, j])
             assert lo[i, j] <= ref * (1 + 1e-10) and ref <= hi[i, j] * (1 + 1e-10), (lo[i, j], ref, hi[i, j])
             assert hi[i, j] - lo[i, j] <= 1e-5 * ref
+            # The Arb enclosure holds with no tolerance at all.
+            assert enc.lo[i, j] <= ref <= enc.hi[i, j], (enc.lo[i, j], ref, enc.hi[i, j])
+            assert enc.hi[i, j] - enc.lo[i, j] <= 1e-6 * ref
 
 
 # --------------------------------------------------------------------------- random plants

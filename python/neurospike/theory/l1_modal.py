@@ -195,30 +195,35 @@ def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
             brk.update((z - eps, z + eps))
     brk_s = sorted(b for b in brk if b <= T)
 
+    # Row (i, j) of `coef` holds entry (i, j)'s coefficients a_k: every evaluation below is one
+    # matrix-vector product in Arb, all entries at once.
+    coef = acb_mat([[CR[i, k] * LB[k, j] for k in range(n)] for i in range(p) for j in range(q)])
     cache: dict = {}
 
-    def at(t):  # f and F at an exact point t
+    def col(vals):
+        v = acb_mat(n, 1)
+        for k in range(n):
+            v[k, 0] = vals[k]
+        return coef * v
+
+    def at(t):  # f and F at an exact point t, as (pq, 1) columns
         if t not in cache:
-            D, DI = acb_mat(n, n), acb_mat(n, n)
-            for k in range(n):
-                e = (lam[k] * acb(t)).exp()
-                D[k, k], DI[k, k] = e, e / lam[k]
-            cache[t] = ((CR * D) * LB, (CR * DI) * LB)
+            e = [(lam[k] * acb(t)).exp() for k in range(n)]
+            cache[t] = (col(e), col([e[k] / lam[k] for k in range(n)]))
         return cache[t]
 
     def on(s, e):  # f on [s, e] and f' on it, by second-order centred forms about the midpoint
         ball = arb(s).union(arb(e))
         m = 0.5 * (s + e)
-        D, D1, D2 = acb_mat(n, n), acb_mat(n, n), acb_mat(n, n)
-        for k in range(n):
-            em = (lam[k] * acb(m)).exp()
-            D[k, k], D1[k, k] = em, lam[k] * em
-            D2[k, k] = lam[k] * lam[k] * (lam[k] * acb(ball)).exp()
-        fm, f1, f2 = (CR * D) * LB, (CR * D1) * LB, (CR * D2) * LB
+        em = [(lam[k] * acb(m)).exp() for k in range(n)]
+        fm = col(em)
+        f1 = col([lam[k] * em[k] for k in range(n)])
+        f2 = col([lam[k] * lam[k] * (lam[k] * acb(ball)).exp() for k in range(n)])
         r = max(e - m, m - s) * (1 + 2.0**-50)  # |t - m| <= r on [s, e]
         # Point values carry only rounding, so the modes' cancellation (an entry near zero made
         # of large terms) costs nothing there; only f'' is taken over the ball.
         return fm + f1 * acb(arb(0, r)) + f2 * acb(arb(r * r / 4, r * r / 4)), f1 + f2 * acb(arb(0, r))
+
     lo = [[arb(0) for _ in range(q)] for _ in range(p)]
     hi = [[arb(0) for _ in range(q)] for _ in range(p)]
     everyone = [(i, j) for i in range(p) for j in range(q)]
@@ -236,20 +241,20 @@ def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
         I = Fe - Fs
         undecided = []
         for (i, j) in entries:
-            Iij = I[i, j].real
-            ok = not cent[i, j].real.contains(0)
-            if not ok and not dfb[i, j].real.contains(0):
-                a_, b_ = fs[i, j].real, fe[i, j].real
+            Iij = I[i * q + j, 0].real
+            ok = not cent[i * q + j, 0].real.contains(0)
+            if not ok and not dfb[i * q + j, 0].real.contains(0):
+                a_, b_ = fs[i * q + j, 0].real, fe[i * q + j, 0].real
                 ok = (a_ > 0 and b_ > 0) or (a_ < 0 and b_ < 0)
             if ok:
                 v = abs(Iij)
                 lo[i][j] += v
                 hi[i][j] += v
             elif (depth >= max_depth or e - s <= 4e-16 * max(e, 1e-300)
-                  or upper(abs(cent[i, j].real)) * T <= 0.1 * rtol * scale[i, j]):
+                  or upper(abs(cent[i * q + j, 0].real)) * T <= 0.1 * rtol * scale[i, j]):
                 # Undecided but small: w sup |f| spends at most its share w / T of 0.1 rtol.
                 lo[i][j] += arb(max(lower(abs(Iij)), 0.0))
-                hi[i][j] += abs(cent[i, j].real) * (arb(e) - arb(s))
+                hi[i][j] += abs(cent[i * q + j, 0].real) * (arb(e) - arb(s))
             else:
                 undecided.append((i, j))
         if undecided:
@@ -259,7 +264,7 @@ def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
                 stack.append((s, m, undecided, depth + 1))
             else:
                 for (i, j) in undecided:
-                    hi[i][j] += abs(cent[i, j].real) * (arb(e) - arb(s))
+                    hi[i][j] += abs(cent[i * q + j, 0].real) * (arb(e) - arb(s))
     # Tail from `reached` on, mode by mode, for the pieces not processed too.
     Tr = arb(reached)
     decay = [(lam[k].real * Tr).exp() / (-lam[k].real) for k in range(n)]
