@@ -180,12 +180,12 @@ def test_guarantee_hook(capsys):
     # Theorem 1 fails from x0 = 20, but the analogue-equivalent bound covers the run.
     assert "practical bound" in out and "run vs practical bound" in out and "OK" in out
     assert out.strip().endswith("guaranteed: the run satisfies every guarantee that applies")
-    # Asymmetric neurons with disturbance and noise: Theorem 1 does not apply and the bound,
-    # though proved, does not cover signals, so nothing is guaranteed (exit status 3).
+    # Asymmetric neurons with disturbance and noise: Theorem 1 does not apply; the bound covers
+    # the run's signals (their sups) and is checked on the whole arc.
     rc, out, err = run_cli(["guarantee", "paper-noisy"], capsys)
-    assert rc == 3, err
-    assert "Theorem 1: not applicable" in out and "symmetric" in out
-    assert out.strip().endswith("nothing is guaranteed for this scenario")
+    assert rc == 0, out + err
+    assert "Theorem 1: not applicable" in out and "symmetric" in out and "|v| <= 0.09998" in out
+    assert out.strip().endswith("guaranteed: the run satisfies every guarantee that applies")
 
 
 MULTI = """t_final = 10.0
@@ -211,9 +211,9 @@ input = 0
 
 def test_guarantee_of_a_multi_state_scenario_and_its_exit_status(tmp_path, capsys):
     good = tmp_path / "good.toml"
-    good.write_text(MULTI.format(a0=0.3))  # A_cl = A - [[0, 0], [3, 2]]: Hurwitz
+    good.write_text(MULTI.format(a0=0.3).replace("t_final = 10.0", "t_final = 20.0"))  # A_cl Hurwitz
     rc, out, err = run_cli(["guarantee", str(good)], capsys)
-    assert rc == 0, out + err
+    assert rc == 0, out + err  # the run outlasts the settling time (18.6 s)
     assert "A_cl Hurwitz" in out and "run vs practical bound" in out
     rc, out, _ = run_cli(["guarantee", str(good), "--json"], capsys)
     doc = json.loads(out)

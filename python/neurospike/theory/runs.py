@@ -10,7 +10,8 @@ import numpy as np
 from ..arc import bound_is_exact, figures, jump_sides
 from ..errors import NotApplicableError
 from ..validation import finite_real
-from .analog import BoundCheck, PracticalBound
+from .arc_check import BoundCheck
+from .bound import PracticalBound
 from .plants import scalar_abc, symmetric_params
 from .records import Certificate, Condition, Empirical, Guarantee, fmt_value, leq
 
@@ -53,8 +54,9 @@ def certify(
     """Check a simulated run against a :class:`Guarantee`, point by point.
 
     Given a :class:`~neurospike.theory.PracticalBound` (from
-    :func:`~neurospike.theory.practical_bound`, any plant and any pairs) instead, the run is
-    checked against that bound at every jump side, and a
+    :func:`~neurospike.theory.practical_bound`, any plant and any pairs, with disturbance and
+    noise) instead, the run is checked against that bound on its whole arc (exact samples of
+    every flow interval and a proved bound on what lies between them), and a
     :class:`~neurospike.theory.BoundCheck` is returned (see ``PracticalBound.check``).
 
     State bound.  The bound :math:`\\gamma^j |x(0,0)| + 2|b|\\alpha` is
