@@ -5,7 +5,7 @@ For the plants of ``tools/plants.py`` (the gallery, random stable plants of dime
 n = 2 .. 256 and random stiff plants with eigenvalue spreads 1e2 .. 1e6), prints the wall time
 per spike of ``ns.simulate`` and of the scipy method a user would pick -- ``solve_ivp`` with
 terminal events for every threshold and output sign switch (the peer loop of
-``tools/bench_peers.py``), DOP853 for non-stiff plants and Radau for stiff ones, both at
+``tools/peers/scipy_ivp.py``), DOP853 for non-stiff plants and Radau for stiff ones, both at
 rtol 1e-10 -- in one run, side by side. Where the mpmath reference (``tests/python/reference.py``)
 can afford it (its grid step is 1/(4 ||M||)), the first spikes of both are compared with it.
 
@@ -17,7 +17,6 @@ engine side by side, run alternately).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import statistics
@@ -30,42 +29,24 @@ import numpy as np
 import neurospike as ns
 
 TOOLS = Path(__file__).resolve().parent
+sys.path.insert(0, str(TOOLS))  # the peers package and the plant gallery beside this driver
 
-
-def _load(name: str):
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, TOOLS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
-
-
-peers = _load("bench_peers")
-plants = _load("plants")
+import plants  # noqa: E402
+from peers.comparison import compare, time_call  # noqa: E402
+from peers.oracle import load_modal_reference, load_reference  # noqa: E402
+from peers.problems import ClosedLoop, Spikes, pair  # noqa: E402
+from peers.scipy_ivp import simulate_solve_ivp  # noqa: E402
 
 RTOL = 1e-10
 REFERENCE_SPIKES = 10  # spikes compared with the reference
 REFERENCE_BUDGET = 4e4  # reference grid steps allowed per row: ||M|| t / hfac
 REFERENCE_MAX_STATES = 8  # mpmath's expm costs O(n^3) at 40 digits
 MODAL_REFERENCE_MAX_STATES = 32  # the modal oracle (mpmath.eig, no grid): about 4 s at n = 32
-
-
-def _modal_reference():
-    """tests/python/reference_modal.py's reference_spikes: exact flows of a diagonalisable plant
-    at any stiffness (the grid oracle steps 1/(4 ||M||))."""
-    path = TOOLS.parent / "tests" / "python" / "reference_modal.py"
-    spec = importlib.util.spec_from_file_location("neurospike_reference_modal", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(spec.name, module)
-    spec.loader.exec_module(module)
-    return module.reference_spikes
 MAX_PEER_STATES = 64  # scipy beyond this only with --full (minutes per run)
 
 
 def _pairs_as_dicts(pairs) -> list:
-    return [peers._pair(p.alpha, p.mu, p.delta, output=p.output, input=p.input) for p in pairs]
+    return [pair(p.alpha, p.mu, p.delta, output=p.output, input=p.input) for p in pairs]
 
 
 def _stiffness(plant) -> float:
@@ -81,12 +62,12 @@ def _median_time(fn, repeats: int) -> tuple[float, object]:
     first = time.perf_counter() - t0
     if first > 0.3:
         return first, result
-    samples, result = peers.time_call(fn, repeats, min_sample=0.02)
+    samples, result = time_call(fn, repeats, min_sample=0.02)
     return statistics.median(samples), result
 
 
-def _spikes_of(res) -> "peers.Spikes":
-    return peers.Spikes(np.asarray(res.spikes.time, float), np.asarray(res.spikes.pair, int),
+def _spikes_of(res) -> Spikes:
+    return Spikes(np.asarray(res.spikes.time, float), np.asarray(res.spikes.pair, int),
                         np.asarray(res.spikes.neuron, int))
 
 
@@ -122,9 +103,9 @@ def measure(key: str, build, *, with_peers: bool, with_reference: bool, repeats:
     dpairs = _pairs_as_dicts(pairs)
     scipy_spikes = None
     if with_peers and (plant.nstates <= MAX_PEER_STATES or full):
-        loop = peers._Loop(A, B, C, dpairs)
+        loop = ClosedLoop(A, B, C, dpairs)
         t_sp, scipy_spikes = _median_time(
-            lambda: peers.simulate_solve_ivp(A, B, C, dpairs, x0, t_final, method=row["method"], rtol=RTOL,
+            lambda: simulate_solve_ivp(A, B, C, dpairs, x0, t_final, method=row["method"], rtol=RTOL,
                                              loop=loop), 3 if repeats > 1 else 1)
         row["scipy"] = t_sp / max(len(scipy_spikes), 1)
         row["scipy_spikes"] = len(scipy_spikes)
@@ -134,20 +115,20 @@ def measure(key: str, build, *, with_peers: bool, with_reference: bool, repeats:
         M = max(np.abs(A).sum(axis=1).max(), max(p.mu[0] + np.abs(C[p.output]).sum() for p in pairs))
         rows = None
         if plant.nstates <= REFERENCE_MAX_STATES and M * horizon / 0.25 <= REFERENCE_BUDGET:
-            rows = peers.load_reference()(A, B, C, dpairs, x0, horizon)
+            rows = load_reference()(A, B, C, dpairs, x0, horizon)
             row["ref"] = "grid"
         else:
             try:
-                rows = _modal_reference()(A.tolist(), B.tolist(), C.tolist(), dpairs, list(map(float, x0)), horizon)
+                rows = load_modal_reference()(A.tolist(), B.tolist(), C.tolist(), dpairs, list(map(float, x0)), horizon)
                 row["ref"] = "modal"
             except ValueError:  # defective or ill-conditioned: no modal oracle
                 rows = None
         if rows is not None:
-            ref = peers.Spikes.from_list([(float(t), int(p), int(l)) for t, p, l in rows])
-            c = peers.compare(ref, got.until(horizon))
+            ref = Spikes.from_list([(float(t), int(p), int(l)) for t, p, l in rows])
+            c = compare(ref, got.until(horizon))
             row["ns_err"] = c.max_error if c.sequence_ok else math.inf
             if scipy_spikes is not None:
-                c = peers.compare(ref, scipy_spikes.until(horizon))
+                c = compare(ref, scipy_spikes.until(horizon))
                 row["scipy_err"] = c.max_error if c.sequence_ok else math.inf
     return row
 
