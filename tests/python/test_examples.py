@@ -21,7 +21,7 @@ GUARANTEE_STATUS = {"paper": 0, "dc_motor": 0, "quadruple_tank": 0, "paper_noisy
 
 def test_every_example_is_tested():
     assert {p.stem for p in SCENARIOS} == set(GUARANTEE_STATUS)
-    assert {p.stem for p in SCRIPTS} == {"cart_pendulum", "mass_spring_chain", "flexible_beam"}
+    assert {p.stem for p in SCRIPTS} == {"cart_pendulum", "mass_spring_chain", "flexible_beam", "published_plants"}
 
 
 @pytest.mark.parametrize("toml", SCENARIOS, ids=lambda p: p.stem)
@@ -64,6 +64,9 @@ def _run_script(script: Path, outdir: Path, monkeypatch) -> dict:
 def test_script_runs_and_writes_files(script, tmp_path, monkeypatch, capsys):
     g = _run_script(script, tmp_path, monkeypatch)
     capsys.readouterr()
+    if script.stem == "published_plants":
+        _check_published_plants(g, tmp_path)
+        return
     res = g["res"]
     assert res.termination.name == "T_FINAL"
     assert len(res.spikes.time) > 0
@@ -79,3 +82,20 @@ def test_script_runs_and_writes_files(script, tmp_path, monkeypatch, capsys):
         # the spiking damper removes most of what the uncontrolled structure keeps
         free = np.max(np.abs(g["free_final"]))
         assert final < 0.1 * free
+
+
+def _check_published_plants(g: dict, outdir: Path) -> None:
+    """Every published plant runs to its end with spikes, writes its files, and the loop keeps it
+    bounded: the state ends far below where it started (the space station, stable but with modes
+    slower than the run, ends below its uncontrolled response instead)."""
+    assert len(g["results"]) == 9
+    for name, res in g["results"].items():
+        assert res.termination.name == "T_FINAL", name
+        assert len(res.spikes.time) > 10, name
+        assert (outdir / f"{name}.rrd").stat().st_size > 1000, name
+        assert (outdir / f"{name}.png").stat().st_size > 10_000, name
+        final, x0 = np.max(np.abs(res.final_state)), np.max(np.abs(res.sample([0.0]).states))
+        if name == "space_station":
+            assert np.linalg.norm(res.final_state) < 0.95 * np.linalg.norm(g["free_final"][name]), name
+        else:
+            assert final < 0.1 * x0, (name, final, x0)
