@@ -2,7 +2,8 @@
 """How neurospike's cost grows with the state dimension and with stiffness (issue 14).
 
 For the plants of ``tools/plants.py`` (the gallery, random stable plants of dimension
-n = 2 .. 256 and random stiff plants with eigenvalue spreads 1e2 .. 1e6), prints the wall time
+n = 2 .. 256, random stiff plants with eigenvalue spreads 1e2 .. 1e6, and the published
+benchmark plants), prints the wall time
 per spike of ``ns.simulate`` and of the scipy method a user would pick -- ``solve_ivp`` with
 terminal events for every threshold and output sign switch (the peer loop of
 ``tools/peers/scipy_ivp.py``), DOP853 for non-stiff plants and Radau for stiff ones, both at
@@ -140,6 +141,7 @@ def rows_to_run(quick: bool) -> list:
     rows = [(k, f) for k, f in plants.GALLERY.items() if not k.startswith("stiff_")]
     rows += [(f"random n={n}", (lambda n=n: plants.random_stable(n))) for n in (2, 4, 8, 16, 32, 64, 128, 256)]
     rows += [(f"stiff {s:.0e}", (lambda s=s: plants.stiff(s))) for s in (1e2, 1e3, 1e4, 1e5, 1e6)]
+    rows += list(plants.PUBLISHED.items())  # the published benchmark plants
     return rows
 
 

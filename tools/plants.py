@@ -299,7 +299,8 @@ def powertrain(theta: int = 1):
     in deviations from the contact point (its affine term removed), with the benchmark's PID
     gains set to zero: the pairs replace that controller and drive x2' = (v - x2) / tau_eng. The
     reference states x3, x4 are then decoupled integrators left at 0; the LQR gain acts on the
-    others. Start: backlash 0.01 rad past contact, engine speed 10 rad/s, wheels at rest.
+    others. J_i = 100 kg m^2 as in the benchmark's SpaceEx model (the paper prints 0.01). Start:
+    backlash 0.01 rad past contact, engine speed 10 rad/s, wheels at rest.
     """
     if theta < 1:
         raise ValueError(f"theta must be >= 1, got {theta}")
