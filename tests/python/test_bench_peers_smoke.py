@@ -80,7 +80,8 @@ def _two_identical_pairs(peers):
 def test_solve_ivp_peer_fires_simultaneous_neurons_in_pair_order(peers):
     A, B, C, pairs, xi0, ref = _two_identical_pairs(peers)
     for method in ("RK45", "DOP853", "LSODA"):
-        got = peers.scipy_ivp.simulate_solve_ivp(A, B, C, pairs, np.array([2.0]), 1.0, method=method, rtol=1e-10, xi0=xi0)
+        got = peers.scipy_ivp.simulate_solve_ivp(A, B, C, pairs, np.array([2.0]), 1.0, method=method, rtol=1e-10,
+                                                 xi0=xi0)
         c = peers.comparison.compare(ref, got)
         assert c.sequence_ok and c.max_error < 1e-8, (method, c)
     got = peers.fixed_step.fixed_step(A, B, C, pairs, np.array([2.0]), 1.0, scheme="rk4", dt=1e-5, xi0=xi0)

@@ -79,8 +79,6 @@ def compare(ref: Spikes, got: Spikes) -> Comparison:
     return Comparison(err if matched else math.nan, matched, missed, extra, missed == 0 and extra == 0)
 
 
-
-
 def time_call(fn: Callable[[], Spikes], repeats: int, min_sample: float = 0.05) -> tuple[list, Spikes]:
     """Wall-time samples (seconds per call) of `repeats` samples; a sample of a fast call
     averages enough calls (timeit's autorange idea) to last at least `min_sample` seconds."""

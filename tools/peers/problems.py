@@ -105,8 +105,6 @@ PROBLEMS: tuple[Problem, ...] = (
 )
 
 
-
-
 @dataclasses.dataclass(frozen=True)
 class Spikes:
     """A spike train: times, 0-based pair index, neuron (1 or 2)."""

@@ -11,8 +11,8 @@ from .comparison import Row, fmt_time
 from .problems import PROBLEMS
 
 TOOL_ORDER = ("neurospike", "heyoka", "RK45", "DOP853", "LSODA", "Euler", "RK4")
-COLOURS = {"neurospike": "black", "heyoka": "tab:brown", "RK45": "tab:blue", "DOP853": "tab:orange", "LSODA": "tab:green",
-           "Euler": "tab:red", "RK4": "tab:purple"}
+COLOURS = {"neurospike": "black", "heyoka": "tab:brown", "RK45": "tab:blue", "DOP853": "tab:orange",
+           "LSODA": "tab:green", "Euler": "tab:red", "RK4": "tab:purple"}
 MARKERS = {"neurospike": "*", "heyoka": "P", "RK45": "o", "DOP853": "s", "LSODA": "^", "Euler": "v", "RK4": "D"}
 ERROR_FLOOR = 1e-16  # errors below this (exact agreement) are drawn on it
 
@@ -26,8 +26,8 @@ METHOD_NOTE = (
     "with a reference spike of the same (pair, neuron) closer than half the gap to its neighbours; "
     "unpaired ones are missed/extra. solve_ivp: terminal threshold and output-sign events, restart after "
     "each event, atol = 1e-2 rtol. heyoka: the same events and restarts, one compiled Taylor integrator "
-    "per tolerance, the sign pattern of max(0, y) as runtime parameters. Euler/RK4: clock-driven, spike on the grid when the potential is >= its "
-    "threshold, max(0, y) at every stage, computed vectorised with plain numpy (the per-step Python loop "
+    "per tolerance, the sign pattern of max(0, y) as runtime parameters. Euler/RK4: clock-driven, spike "
+    "on the grid when the potential is >= its threshold, max(0, y) at every stage, computed vectorised with plain numpy (the per-step Python loop "
     "gives the same grid values). Brian2 is not included: its last release for Python "
     "3.11 (2.9.0) does not import with numpy 2, and it would add only another clock-driven scheme."
 )
