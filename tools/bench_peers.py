@@ -156,28 +156,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "3 with --quick")
     parser.add_argument("--step-budget", type=float, default=2e7,
                         help="skip fixed-step settings needing more steps than this (default %(default)g)")
-    parser.add_argument("--no-neurospike", action="store_true", help=argparse.SUPPRESS)  # peers only (development)
-    args = parser.parse_args(argv)
-    repeats = args.repeats or (3 if args.quick else 5)
-    return run(args.quick, None if args.no_figure else args.figure, args.markdown, repeats, args.step_budget,
-               with_neurospike=not args.no_neurospike)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true",
-                        help="smoke mode (< 60 s): few spikes and settings; asserts correctness only")
-    parser.add_argument("--figure", type=Path, default=DEFAULT_FIGURE, help="work-precision PNG (default %(default)s)")
-    parser.add_argument("--no-figure", action="store_true", help="do not draw the figure")
-    parser.add_argument("--markdown", type=Path, default=None, help="also write the markdown table to FILE")
-    parser.add_argument("--repeats", type=int, default=None, help="timing samples per setting (median); default 5, "
-                        "3 with --quick")
-    parser.add_argument("--step-budget", type=float, default=2e7,
-                        help="skip fixed-step settings needing more steps than this (default %(default)g)")
     parser.add_argument("--no-heyoka", action="store_true", help="leave heyoka out")
     parser.add_argument("--no-neurospike", action="store_true", help=argparse.SUPPRESS)  # peers only (development)
     args = parser.parse_args(argv)
