@@ -56,3 +56,13 @@ def test_quick_mode_is_correct(bench, capsys):
     for key in ("dc_motor", "stiff_1e2", "random n=8"):
         assert f"| {key} |" in out
     assert "WRONG SPIKES" not in out
+
+
+@pytest.mark.parametrize("key", ["batch_reactor", "motor_control", "spacecraft_rendezvous", "filtered_oscillator_4"])
+def test_published_plant_spikes_match_the_reference(bench, key):
+    """The published plants small enough for an mpmath oracle: their first spikes as the oracle's."""
+    row = bench.measure(key, bench.plants.PUBLISHED[key], with_peers=False, with_reference=True, repeats=1,
+                        with_taylor=False)
+    assert row["spikes"] > 10
+    assert row.get("ref") in ("grid", "modal"), row
+    assert row["ns_err"] <= 1e-12, row
