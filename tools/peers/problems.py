@@ -49,6 +49,16 @@ def _arr(a) -> np.ndarray:
     return np.array(a, dtype=float)
 
 
+def _from_gallery(key: str, title: str, build, n_compare: int, n_compare_quick: int) -> Problem:
+    """A plant of ``tools/plants.py`` (its one definition) as a benchmark problem."""
+    import plants  # tools/ is on sys.path: the drivers put it there
+
+    plant, npairs, x0, t_final = build(plants)
+    return Problem(key=key, title=title, A=_arr(plant.A), B=_arr(plant.B), C=_arr(plant.C),
+                   pairs=tuple(pair(p.alpha, p.mu, p.delta, output=p.output, input=p.input) for p in npairs),
+                   x0=_arr(x0), t_final=float(t_final), n_compare=n_compare, n_compare_quick=n_compare_quick)
+
+
 PROBLEMS: tuple[Problem, ...] = (
     # (1) The paper's numerical example (Section V): x' = x + u, alpha = mu = 0.5, Delta = 0.1.
     Problem(
@@ -102,6 +112,10 @@ PROBLEMS: tuple[Problem, ...] = (
         n_compare=300,
         n_compare_quick=200,
     ),
+    # (4) A published plant: the unstable batch reactor of the event-triggered-control
+    # literature (tools/plants.py), two pairs realising an LQR gain.
+    _from_gallery("batch_reactor", "(4) batch reactor, 4 states, 2 pairs", lambda plants: plants.batch_reactor(),
+                  n_compare=150, n_compare_quick=100),
 )
 
 
