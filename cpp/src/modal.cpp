@@ -206,12 +206,15 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why
   const Eigen::MatrixXd Winv = lu.inverse();
   const double cond = norm1(W) * norm1(Winv);
   if (!(cond <= kMaxModalCondition)) {
-    char buf[200];
+    // Far beyond the gate the eigenvectors are parallel to rounding: a Jordan block.
+    const bool defective = cond > 1e12;
+    char buf[240];
     std::snprintf(buf, sizeof buf,
-                  "ill-conditioned basis cond(V) = %.3g > %.0e (after balancing): A is defective or "
-                  "nearly so, and the modal flow would be exact only to about cond(V) ulps",
-                  cond, kMaxModalCondition);
-    return refuse(cond > 1e12 ? RefusalReason::Defective : RefusalReason::IllConditioned, buf);
+                  "%s cond(V) = %.3g > %.0e after balancing (A is %s), and the modal flow would be "
+                  "exact only to about cond(V) ulps",
+                  defective ? "eigenvectors parallel to rounding," : "ill-conditioned basis", cond, kMaxModalCondition,
+                  defective ? "defective: a Jordan block" : "nearly defective");
+    return refuse(defective ? RefusalReason::Defective : RefusalReason::IllConditioned, buf);
   }
 
   // Fold the balancing into the basis: x = S W f, f = W^-1 S^-1 x, exactly.

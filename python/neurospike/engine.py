@@ -24,7 +24,8 @@ if TYPE_CHECKING:
     from .signals import PiecewiseLinear
 
 __all__ = ["BatchResult", "FlowRecord", "Metrics", "RandomSignal", "Samples", "SpikeLog", "Stepper", "System",
-           "Termination", "build_system", "metrics_from_state", "run", "run_batch", "run_sweep", "termination"]
+           "Termination", "build_system", "metrics_from_state", "run", "run_batch", "run_sweep", "termination", "auto_flow",
+           "flow_names"]
 
 # Termination by its int code, as the engine returns it: a tuple lookup instead of the enum's call.
 _TERMINATIONS = tuple(sorted(Termination, key=lambda t: t.value))
@@ -111,19 +112,24 @@ class FlowRecord:
     one fixed linear flow, so the arc is known exactly everywhere from it.
 
     ``segment_times`` and ``output_signs`` are the segments' start times and the signs of the
-    watched outputs on each; :meth:`sample` gives exact values.
+    watched outputs on each; ``flow`` is the flow method every segment took ("taylor" or
+    "modal"), with which :meth:`sample` gives exact values: the run's own flow, never a new
+    choice of ``flow="auto"``.
     """
 
-    __slots__ = ("system", "_time", "_z", "_sign")
+    __slots__ = ("system", "_time", "_z", "_sign", "flow")
 
-    def __init__(self, system: System, time: np.ndarray, z: np.ndarray, sign: np.ndarray) -> None:
+    def __init__(self, system: System, time: np.ndarray, z: np.ndarray, sign: np.ndarray, flow: Any) -> None:
         self.system, self._time, self._z, self._sign = system, time, z, sign
+        self.flow = flow if isinstance(flow, str) else _FLOW_NAMES[flow]
+        if self.flow not in _FLOW_METHODS or self.flow == "auto":
+            raise ValueError(f"a flow record's flow must be a method a run takes, got {flow!r}")
 
     def __getstate__(self) -> tuple:
-        return (self.system, self._time, self._z, self._sign)
+        return (self.system, self._time, self._z, self._sign, self.flow)
 
     def __setstate__(self, state: tuple) -> None:
-        self.system, self._time, self._z, self._sign = state
+        self.system, self._time, self._z, self._sign, self.flow = state
 
     def __len__(self) -> int:
         return int(self._time.size)
@@ -150,7 +156,7 @@ class FlowRecord:
         n, K, p = system.nstates, system.npairs, system.C.shape[0]
         if T == 0:
             return Samples(np.empty((n, 0)), np.empty((p, 0)), np.empty((p, 0)), np.empty((K, 2, 0)))
-        out = _cpp.sample_arc(system, self._time, self._z, self._sign, t_end, times)
+        out = _cpp.sample_arc(system, self._time, self._z, self._sign, t_end, times, flow=_FLOW_METHODS[self.flow])
         return Samples(np.ascontiguousarray(out["states"].T), np.ascontiguousarray(out["outputs"].T),
                        np.ascontiguousarray(out["true_outputs"].T), out["potentials"].T.reshape(K, 2, T))
 
@@ -158,23 +164,28 @@ class FlowRecord:
         """The segments that cover [t0, t1] (what sampling there needs; cheap to pass on)."""
         i0 = max(int(np.searchsorted(self._time, t0, side="right")) - 1, 0)
         i1 = max(int(np.searchsorted(self._time, t1, side="right")), i0 + 1)
-        return FlowRecord(self.system, self._time[i0:i1], self._z[i0:i1], self._sign[i0:i1])
+        return FlowRecord(self.system, self._time[i0:i1], self._z[i0:i1], self._sign[i0:i1], self.flow)
 
     def last(self) -> FlowRecord:
         """The last segment only: what continues the arc after the time reached."""
-        return FlowRecord(self.system, self._time[-1:], self._z[-1:], self._sign[-1:])
+        return FlowRecord(self.system, self._time[-1:], self._z[-1:], self._sign[-1:], self.flow)
 
     @classmethod
     def concatenate(cls, records: Sequence[FlowRecord]) -> FlowRecord:
         """The records one after the other (of one run, in order)."""
         if len(records) == 1:
             return records[0]
+        flows = {r.flow for r in records}
+        if len(flows) != 1:
+            raise ValueError(f"records of one run take one flow method, got {sorted(flows)}")
         return cls(records[0].system, np.concatenate([r._time for r in records]),
                    np.ascontiguousarray(np.concatenate([r._z for r in records], axis=0)),
-                   np.ascontiguousarray(np.concatenate([r._sign for r in records], axis=0)))
+                   np.ascontiguousarray(np.concatenate([r._sign for r in records], axis=0)), records[0].flow)
 
 
-_FLOW_METHODS = {"auto": _cpp.FlowMethod.AUTO, "taylor": _cpp.FlowMethod.TAYLOR, "modal": _cpp.FlowMethod.MODAL}
+# The engine's methods by name, from its enum (itself built from the engine's METHODS table).
+_FLOW_METHODS = {m.name.lower(): m for m in _cpp.FlowMethod}
+_FLOW_NAMES = {m: name for name, m in _FLOW_METHODS.items()}
 
 
 def flow_method(name: Any) -> str:
@@ -186,16 +197,23 @@ def flow_method(name: Any) -> str:
 
 def run(system: System, initial_state: np.ndarray, initial_potentials: np.ndarray, t_final: float, max_jumps: int,
         state_bound: float, record: bool, window_start: float, flow: str = "auto"
-        ) -> tuple[Termination, float, np.ndarray, np.ndarray, Metrics, SpikeLog, FlowRecord | None]:
+        ) -> tuple[Termination, float, np.ndarray, np.ndarray, Metrics, SpikeLog, FlowRecord | None, str]:
     """A whole run in one engine call: (termination, t_end, state, potentials, metrics, spikes,
-    flow record or None without ``record``)."""
+    flow record or None without ``record``, the flow method the run took)."""
     # Positional: keyword matching costs a microsecond here.
-    code, t_end, state, potentials, metrics, sp, seg = _cpp.run(system, initial_state, initial_potentials, t_final,
+    code, t_end, state, potentials, metrics, sp, seg, method = _cpp.run(system, initial_state, initial_potentials, t_final,
                                                                  max_jumps, state_bound, record, window_start,
                                                                  _FLOW_METHODS[flow])
     spikes = SpikeLog(sp[0], sp[1], sp[2], sp[3], sp[4], system.nstates, system.npairs)
     return (_TERMINATIONS[code], t_end, state, potentials, metrics, spikes,
-            None if seg is None else FlowRecord(system, *seg))
+            None if seg is None else FlowRecord(system, *seg), _FLOW_NAMES[method])
+
+
+def auto_flow(system: System) -> tuple[str, str]:
+    """The flow method ``flow="auto"`` takes for ``system`` and why it declined the other
+    ("" if it declined none): what a run records, for a record saved without it."""
+    method, reason = _cpp.auto_flow(system)
+    return _FLOW_NAMES[method], reason
 
 
 class Stepper:
@@ -228,7 +246,12 @@ class Stepper:
     @property
     def flow(self) -> str:
         """The flow method the run takes: "modal" or "taylor"."""
-        return "modal" if self._sim.flow == _cpp.FlowMethod.MODAL else "taylor"
+        return _FLOW_NAMES[self._sim.flow]
+
+    @property
+    def flow_declined(self) -> str:
+        """With ``flow="auto"``: why the method not taken was declined ("" otherwise)."""
+        return self._sim.flow_declined
 
     @property
     def time(self) -> float:
@@ -261,14 +284,25 @@ class Stepper:
 
 def run_batch(systems: Sequence[System], initial_states: np.ndarray, *, initial_potentials: np.ndarray | None,
               t_final: np.ndarray, max_jumps: int, state_bound: float, window_start: np.ndarray, workers: int,
-              keep_events: Sequence[int], progress: Callable[[int, int], None] | None) -> BatchResult:
-    """Many runs on C++ threads with the GIL released (see ``neurospike_cpp.run_batch``)."""
+              keep_events: Sequence[int], progress: Callable[[int, int], None] | None,
+              flow: str = "auto") -> BatchResult:
+    """Many runs on C++ threads with the GIL released (see ``neurospike_cpp.run_batch``);
+    ``flow`` (checked by :func:`flow_method`) for every run, each run's method in
+    ``BatchResult.flow`` (read with :func:`flow_names`)."""
     return _cpp.run_batch(list(systems), np.asfortranarray(initial_states, dtype=float),
                           initial_potentials=None if initial_potentials is None
                           else np.ascontiguousarray(initial_potentials, dtype=float),
                           t_final=np.ascontiguousarray(t_final, dtype=float), max_jumps=max_jumps,
                           state_bound=state_bound, window_start=np.ascontiguousarray(window_start, dtype=float),
-                          workers=workers, keep_events=list(keep_events), progress=progress)
+                          workers=workers, keep_events=list(keep_events), progress=progress,
+                          flow=_FLOW_METHODS[flow_method(flow)])
+
+
+def flow_names(codes: np.ndarray) -> np.ndarray:
+    """``BatchResult.flow`` (int codes) as method names ("taylor", "modal"; "" for a run that
+    could not be made)."""
+    names = {int(m.value): ("" if m == _cpp.FlowMethod.AUTO else name) for name, m in _FLOW_METHODS.items()}
+    return np.array([names[int(c)] for c in np.asarray(codes)], dtype=object)
 
 
 def run_sweep(base: System, initial_states: np.ndarray, *, t_final: np.ndarray, window_start: np.ndarray,
@@ -276,9 +310,11 @@ def run_sweep(base: System, initial_states: np.ndarray, *, t_final: np.ndarray, 
               delta: np.ndarray | None = None, initial_potentials: np.ndarray | None = None,
               matrix_entries: Sequence[tuple[str, int, int]] = (), matrix_values: np.ndarray | None = None,
               noise: RandomSignal | None = None, disturbance: RandomSignal | None = None, workers: int = 0,
-              keep_events: Sequence[int] = (), progress: Callable[[int, int], None] | None = None) -> BatchResult:
+              keep_events: Sequence[int] = (), progress: Callable[[int, int], None] | None = None,
+              flow: str = "auto") -> BatchResult:
     """The rows of a sweep as columns: each row's System is ``base`` with its values, made by the
-    engine on its worker thread (see ``neurospike_cpp.run_sweep``); no Python object per row."""
+    engine on its worker thread (see ``neurospike_cpp.run_sweep``); no Python object per row.
+    ``flow`` as in :func:`run_batch`."""
     def col(a: np.ndarray | None) -> np.ndarray | None:
         return None if a is None else np.ascontiguousarray(a, dtype=float)
 
@@ -286,4 +322,5 @@ def run_sweep(base: System, initial_states: np.ndarray, *, t_final: np.ndarray, 
                           window_start=col(window_start), max_jumps=max_jumps, state_bound=state_bound,
                           alpha=col(alpha), mu=col(mu), delta=col(delta), initial_potentials=col(initial_potentials),
                           matrix_entries=list(matrix_entries), matrix_values=col(matrix_values), noise=noise,
-                          disturbance=disturbance, workers=workers, keep_events=list(keep_events), progress=progress)
+                          disturbance=disturbance, workers=workers, keep_events=list(keep_events), progress=progress,
+                          flow=_FLOW_METHODS[flow_method(flow)])

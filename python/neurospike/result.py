@@ -159,8 +159,12 @@ class SimulationResult:
     disturbance, noise : PiecewiseLinear or None
     disturbance_matrix : ndarray or None
     flow_record : FlowRecord or None
-        The engine's record of the flows, from which ``sample`` computes exact values; None
-        for runs made with ``record_events=False``.
+        The engine's record of the flows, from which ``sample`` computes exact values (by the
+        run's own flow method, ``flow_record.flow``); None for runs made with
+        ``record_events=False``.
+    flow : str
+        The flow method the run took, "taylor" or "modal" (``flow="auto"`` resolved); "" for a
+        result made by hand without one.
     """
 
     plant: Any
@@ -178,6 +182,7 @@ class SimulationResult:
     noise: Any = None
     disturbance_matrix: np.ndarray | None = None
     flow_record: FlowRecord | None = None
+    flow: str = ""
 
     def __repr__(self) -> str:
         n, K = int(np.size(self.initial_state)), len(self.pairs)

@@ -137,14 +137,14 @@ class _Run:
         return SpikeTrain(log, self.plant.B, self.alpha, self.inputs)
 
     def result(self, termination: Termination, t_end: float, state: np.ndarray, potentials: np.ndarray,
-               metrics: engine.Metrics, log: SpikeLog, flows: FlowRecord | None) -> SimulationResult:
+               metrics: engine.Metrics, log: SpikeLog, flows: FlowRecord | None, flow: str) -> SimulationResult:
         return SimulationResult.from_fields({
             "plant": self.plant, "pairs": self.pairs, "spikes": SpikeTrain(log, self.plant.B, self.alpha, self.inputs),
             "termination": termination,
             "t_final": self.t_final, "t_end": t_end, "initial_state": self.x0, "final_state": state,
             "initial_potentials": self.xi0, "final_potentials": potentials, "metrics": metrics,
             "disturbance": self.disturbance, "noise": self.noise, "disturbance_matrix": self.E,
-            "flow_record": flows})
+            "flow_record": flows, "flow": flow})
 
 
 def _initial_potentials(value: Any, K: int) -> np.ndarray:
@@ -243,6 +243,12 @@ class Simulator:
         return self._stepper.flow
 
     @property
+    def flow_declined(self) -> str:
+        """With ``flow="auto"``: why the method not taken was declined, e.g. ``"defective: ..."``
+        for a plant whose A has a Jordan block ("" when the method was forced or "modal" taken)."""
+        return self._stepper.flow_declined
+
+    @property
     def jumps(self) -> int:
         """Jumps (spikes) so far."""
         return int(self._stepper.jumps)
@@ -284,7 +290,7 @@ class Simulator:
         run = self._run
         log = SpikeLog.concatenate(self._spikes, run.plant.nstates, len(run.pairs), st.dim)
         flows = FlowRecord.concatenate(self._flows) if self.record_events and self._flows else None
-        return run.result(st.termination, float(st.time), st.state, st.potentials, st.metrics, log, flows)
+        return run.result(st.termination, float(st.time), st.state, st.potentials, st.metrics, log, flows, st.flow)
 
 
 def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: float, initial_state: Any, *,
@@ -350,11 +356,13 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         closed loop's matrix). "modal": in the plant's eigenvector basis, every mode in closed
         form, steps set by the slow modes and the leaks only; fast decaying modes (stiffness)
         cost nothing, and a step costs O(n) per output and order instead of O(n^2). It needs a
-        diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4
-        (ValueError otherwise); its results are exact to about cond(V) ulps, the Taylor
-        path's to a few. Disturbance and noise are taken on either path. "auto" takes "modal" where it applies and
-        pays (n >= 32, or fast modes that make the steps 4x longer), else "taylor";
-        :attr:`Simulator.flow` tells which.
+        diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4:
+        otherwise ValueError, saying why ("defective", "ill-conditioned ... cond(V) = ..."). Its
+        results are exact to about cond(V) ulps, the Taylor path's to a few. Disturbance and
+        noise are taken on either path. "auto" takes "modal" where it applies and pays
+        (n >= 32, or fast modes that make the steps 4x longer), else "taylor";
+        :attr:`Simulator.flow` and ``SimulationResult.flow`` tell which (the result's
+        ``sample`` uses that same method), :attr:`Simulator.flow_declined` why not the other.
 
     Returns
     -------

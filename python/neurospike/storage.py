@@ -7,8 +7,10 @@ array                       content
 ==========================  ==================================================================
 ``header``                  JSON text: ``format`` ("neurospike-run"), ``version`` (1),
                             ``termination`` (its name), ``t_final``, ``t_end``, ``metrics``
-                            (the engine's figures, in ``Metrics`` field order) and, for each
-                            signal, its ``after`` rule
+                            (the engine's figures, in ``Metrics`` field order), ``flow`` (the
+                            flow method the run took, "taylor" or "modal"; a file without it
+                            loads with the method ``flow="auto"`` takes for its plant) and,
+                            for each signal, its ``after`` rule
 ``A``, ``B``, ``C``         the plant
 ``alpha``, ``mu``,          (K, 2) each: the pairs' parameters, neuron 1 then neuron 2
 ``delta``
@@ -40,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from .engine import FlowRecord, SpikeLog, Termination, build_system, metrics_from_state
+from .engine import FlowRecord, SpikeLog, Termination, auto_flow, build_system, metrics_from_state
 from .neurons import NeuronPair
 from .plant import Plant
 from .result import SimulationResult, SpikeTrain
@@ -66,6 +68,7 @@ def save(result: SimulationResult, path: str | os.PathLike) -> None:
         "format": FORMAT, "version": VERSION, "termination": result.termination.name,
         "t_final": float(result.t_final), "t_end": float(result.t_end),
         "metrics": list(result.metrics.__getstate__()), "recorded": result.recorded,
+        "flow": result.flow if result.flow_record is None else result.flow_record.flow,
     }
     time, pair, neuron, jump, z, _, _ = result.spikes.engine_log.__getstate__()
     arrays: dict[str, np.ndarray] = {
@@ -80,7 +83,7 @@ def save(result: SimulationResult, path: str | os.PathLike) -> None:
         "spike_time": time, "spike_pair": pair, "spike_neuron": neuron, "spike_jump": jump, "spike_z": z,
     }
     if result.flow_record is not None:
-        _, seg_t, seg_z, seg_s = result.flow_record.__getstate__()
+        _, seg_t, seg_z, seg_s, _ = result.flow_record.__getstate__()
         arrays.update(segment_time=seg_t, segment_z=seg_z, segment_sign=seg_s)
     for name in ("disturbance", "noise"):
         sig = getattr(result, name)
@@ -122,10 +125,14 @@ def load(path: str | os.PathLike) -> SimulationResult:
     log = SpikeLog(_ro(data["spike_time"]), _ro(data["spike_pair"]), _ro(data["spike_neuron"]),
                    _ro(data["spike_jump"]), _ro(data["spike_z"]), n, K)
     flows = None
+    flow = header.get("flow") or ""
     if "segment_time" in data:
         system = build_system(plant, pairs, disturbance_matrix=E, disturbance=signals["disturbance"],
                               noise=signals["noise"])
-        flows = FlowRecord(system, _ro(data["segment_time"]), _ro(data["segment_z"]), _ro(data["segment_sign"]))
+        if not flow:  # written before runs recorded their method: the one Auto takes
+            flow = auto_flow(system)[0]
+        flows = FlowRecord(system, _ro(data["segment_time"]), _ro(data["segment_z"]), _ro(data["segment_sign"]),
+                           flow)
     alpha = np.array([p.alpha for p in pairs], float).reshape(K, 2)
     inputs = np.array([p.input for p in pairs], np.int64)
     return SimulationResult.from_fields({
@@ -134,7 +141,7 @@ def load(path: str | os.PathLike) -> SimulationResult:
         "initial_state": _ro(data["initial_state"]), "final_state": _ro(data["final_state"]),
         "initial_potentials": _ro(data["initial_potentials"]), "final_potentials": _ro(data["final_potentials"]),
         "metrics": metrics_from_state(header["metrics"]), "disturbance": signals["disturbance"],
-        "noise": signals["noise"], "disturbance_matrix": E, "flow_record": flows})
+        "noise": signals["noise"], "disturbance_matrix": E, "flow_record": flows, "flow": flow})
 
 
 def _ro(a: np.ndarray) -> np.ndarray:

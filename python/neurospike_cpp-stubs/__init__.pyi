@@ -13,7 +13,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['BatchOutcome', 'BatchResult', 'FlowMethod', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'run', 'run_batch', 'run_sweep', 'sample_arc']
+__all__: list[str] = ['BatchOutcome', 'BatchResult', 'FlowMethod', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'auto_flow', 'run', 'run_batch', 'run_sweep', 'sample_arc']
 class NeuronPair:
     """
     A pair of leaky integrate-and-fire neurons on one output and one input of the plant.
@@ -248,7 +248,7 @@ class Simulator:
         """
     def take_segments(self) -> tuple:
         """
-        Flow segment starts recorded since the last call, as a tuple of read-only arrays (time, z (S, dim), sign (S, watched)); clears them from the simulator.
+        Flow segment starts recorded since the last call, as a tuple (time, z (S, dim), sign (S, watched), flow) of read-only arrays and the FlowMethod the run takes (what sample_arc needs); clears them from the simulator.
         """
     def take_spikes(self) -> tuple:
         """
@@ -268,6 +268,11 @@ class Simulator:
     def flow(self) -> FlowMethod:
         """
         The flow method this run takes (MODAL or TAYLOR; AUTO resolved).
+        """
+    @property
+    def flow_declined(self) -> str:
+        """
+        With flow=AUTO, why the other method was not taken (e.g. 'defective: ...'); '' when forced or when MODAL was taken.
         """
     @property
     def jumps(self) -> int:
@@ -322,6 +327,11 @@ class BatchOutcome:
     def final_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
         State x at t_end (n,).
+        """
+    @property
+    def flow(self) -> FlowMethod:
+        """
+        The flow method the run took (TAYLOR or MODAL; AUTO for a run that could not be made).
         """
     @property
     def metrics(self) -> Metrics:
@@ -391,6 +401,11 @@ class BatchResult:
     def final_states(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         State at t_end of every run as a (runs, n_max) array, NaN-padded (NaN for a run not made).
+        """
+    @property
+    def flow(self) -> numpy.typing.NDArray[numpy.int64]:
+        """
+        Int codes of the FlowMethod every run took (int64; AUTO for a run that could not be made).
         """
     @property
     def interrupted(self) -> bool:
@@ -476,11 +491,15 @@ class RandomSignal:
         """
         Second seed word (0 disturbance, 1 noise).
         """
+def auto_flow(system: System) -> tuple[FlowMethod, str]:
+    """
+    The FlowMethod flow=AUTO takes for `system`, and why it declined the other one ('' if none), as a tuple (method, reason). Builds the flow (the modal basis for a large plant).
+    """
 def run(system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO) -> tuple:
     """
-    A whole run in one call, for short runs where crossing into Python costs as much as the run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination as an int code of Termination, time, state, potentials, Metrics, spikes as in Simulator.take_spikes, segments as in Simulator.take_segments or None without record). Positional arguments are accepted (keyword matching costs a microsecond here). Releases the GIL; Ctrl-C stops with INTERRUPTED.
+    A whole run in one call, for short runs where crossing into Python costs as much as the run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination as an int code of Termination, time, state, potentials, Metrics, spikes as in Simulator.take_spikes, segments as in Simulator.take_segments or None without record, the FlowMethod the run took). Positional arguments are accepted (keyword matching costs a microsecond here). Releases the GIL; Ctrl-C stops with INTERRUPTED.
     """
-def run_batch(systems: collections.abc.Sequence[System], initial_states: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"], *, initial_potentials: typing.Any = None, t_final: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex, window_start: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], workers: typing.SupportsInt | typing.SupportsIndex = 0, keep_events: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], progress: typing.Any = None) -> BatchResult:
+def run_batch(systems: collections.abc.Sequence[System], initial_states: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"], *, initial_potentials: typing.Any = None, t_final: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex, window_start: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], workers: typing.SupportsInt | typing.SupportsIndex = 0, keep_events: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], progress: typing.Any = None, flow: FlowMethod = FlowMethod.AUTO) -> BatchResult:
     """
     Run many independent simulations on `workers` C++ threads (0: all cores) with the GIL
     released, keeping only per-run metrics.
@@ -490,12 +509,14 @@ def run_batch(systems: collections.abc.Sequence[System], initial_states: typing.
     t_final, window_start: (runs,); max_jumps, state_bound: for every run; keep_events: indices
     of runs whose spikes are kept; progress: callable(done, total) called about every 0.05 s and
     at the end (if it raises, a RuntimeWarning says so and it is not called again; the runs are
-    kept).
+    kept); flow: the FlowMethod of every run (AUTO: each run's own choice, reported in
+    `BatchResult.flow`; a forced method that refuses a run's plant fails that run with the reason
+    in `error`).
     
     Returns a BatchResult. A run that could not be made (bad input) has its message in `error`
     and never stops the others.
     """
-def run_sweep(base: System, initial_states: typing.Any, *, t_final: typing.Any, window_start: typing.Any, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.Any = None, mu: typing.Any = None, delta: typing.Any = None, initial_potentials: typing.Any = None, matrix_entries: collections.abc.Sequence[tuple[str, typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex]] = [], matrix_values: typing.Any = None, noise: RandomSignal | None = None, disturbance: RandomSignal | None = None, workers: typing.SupportsInt | typing.SupportsIndex = 0, keep_events: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], progress: typing.Any = None) -> BatchResult:
+def run_sweep(base: System, initial_states: typing.Any, *, t_final: typing.Any, window_start: typing.Any, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.Any = None, mu: typing.Any = None, delta: typing.Any = None, initial_potentials: typing.Any = None, matrix_entries: collections.abc.Sequence[tuple[str, typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex]] = [], matrix_values: typing.Any = None, noise: RandomSignal | None = None, disturbance: RandomSignal | None = None, workers: typing.SupportsInt | typing.SupportsIndex = 0, keep_events: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], progress: typing.Any = None, flow: FlowMethod = FlowMethod.AUTO) -> BatchResult:
     """
     Run the rows of a sweep given as columns on `workers` C++ threads (0: all cores) with the GIL
     released: each row's System is `base` with its own values, made on the worker thread.
@@ -504,14 +525,14 @@ def run_sweep(base: System, initial_states: typing.Any, *, t_final: typing.Any, 
     initial_potentials: (rows, K, 2) or None (the base's values; zero potentials);
     matrix_entries: [("A"|"B"|"C", i, j)] with matrix_values (rows, len(matrix_entries));
     noise, disturbance: RandomSignal drawn per row (replacing the base's), or None; max_jumps,
-    state_bound: for every row; keep_events, progress: as in run_batch.
+    state_bound: for every row; keep_events, progress, flow: as in run_batch.
     
     Returns a BatchResult. A row whose values are invalid (delta <= 0, say) has its message in
     `error` and never stops the others; a columns' shape that does not fit the base raises
     ValueError before any row runs.
     """
-def sample_arc(system: System, segment_time: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment_z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment_sign: typing.Annotated[numpy.typing.ArrayLike, numpy.int8], t_end: typing.SupportsFloat | typing.SupportsIndex, times: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]) -> dict:
+def sample_arc(system: System, segment_time: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment_z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment_sign: typing.Annotated[numpy.typing.ArrayLike, numpy.int8], t_end: typing.SupportsFloat | typing.SupportsIndex, times: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], *, flow: FlowMethod) -> dict:
     """
-    Exact values at `times` of an arc recorded by Simulator (its segments: time (S,), z (S, dim), sign (S, watched)) up to t_end: a dict of (T, n) states, (T, 2K) potentials, (T, p) measured and true outputs. Post-jump values at jump instants.
+    Exact values at `times` of an arc recorded by Simulator (its segments: time (S,), z (S, dim), sign (S, watched)) up to t_end, by `flow`, the FlowMethod the run took (as take_segments gives it; AUTO raises ValueError): a dict of (T, n) states, (T, 2K) potentials, (T, p) measured and true outputs. Post-jump values at jump instants.
     """
 __version__: str = '0.1.0'

@@ -352,10 +352,11 @@ def sim(**k):
     d.update(k)
     return cpp.Simulator(d.pop("system"), d.pop("initial_state"), d.pop("initial_potentials"), **d)
 
-def seg(t=(0.0,), z=None, sign=None, t_end=1.0, times=(0.5,), system=None):
+def seg(t=(0.0,), z=None, sign=None, t_end=1.0, times=(0.5,), system=None, flow=cpp.FlowMethod.TAYLOR):
     z = np.ones((len(t), 3)) if z is None else z
     sign = np.ones((len(t), 1), np.int8) if sign is None else sign
-    return cpp.sample_arc(good if system is None else system, np.asarray(t, float), z, sign, t_end, times)
+    return cpp.sample_arc(good if system is None else system, np.asarray(t, float), z, sign, t_end, times,
+                          flow=flow)
 
 def batch(systems=None, x0=None, **k):
     systems = [good] if systems is None else systems
@@ -446,6 +447,7 @@ CASES = {
     "sample_arc time after t_end": lambda: seg(times=[2.0]),
     "sample_arc time NaN": lambda: seg(times=[math.nan]),
     "sample_arc segment time NaN": lambda: seg(t=(math.nan,)),
+    "sample_arc flow auto": lambda: seg(flow=cpp.FlowMethod.AUTO),
     "sample_arc times 2-D": lambda: seg(times=np.zeros((2, 2))),
     "sample_arc system None": lambda: cpp.sample_arc(None, np.zeros(1), np.ones((1, 3)), np.ones((1, 1), np.int8), 1.0, [0.5]),
     "run_batch None system": lambda: batch(systems=[None]),
@@ -526,7 +528,8 @@ CPP_EXPECTED = {
     "Simulator advance_to string": "TypeError", "sample_arc no segments": "ValueError",
     "sample_arc z rows": "ValueError", "sample_arc z columns": "ValueError", "sample_arc sign columns": "ValueError",
     "sample_arc time after t_end": "ValueError", "sample_arc time NaN": "ValueError",
-    "sample_arc segment time NaN": "ValueError", "sample_arc times 2-D": "TypeError",
+    "sample_arc segment time NaN": "ValueError", "sample_arc flow auto": "ValueError",
+    "sample_arc times 2-D": "TypeError",
     "sample_arc system None": "TypeError", "run_batch None system": "ValueError",
     "run_batch length mismatch": "ValueError", "run_batch x0 columns": "ValueError",
     "run_batch xi0 shape": "ValueError", "run_batch xi0 2-D": "ValueError", "run_batch xi0 string": "ValueError",
@@ -649,7 +652,8 @@ HANG_PROBES = {
         import numpy as np, neurospike_cpp as cpp
         s = cpp.System(A=[[1.0]], B=[[1.0]], C=[[1.0]], pairs=[cpp.NeuronPair(alpha=(0.5, 0.5), mu=(0.5, 0.5), delta=(0.1, 0.1))])
         try:
-            cpp.sample_arc(s, np.zeros(1), np.ones((1, 3)), np.ones((1, 1), np.int8), float("inf"), [1e300])
+            cpp.sample_arc(s, np.zeros(1), np.ones((1, 3)), np.ones((1, 1), np.int8), float("inf"), [1e300],
+                           flow=cpp.FlowMethod.TAYLOR)
             print("returned")
         except ValueError as e:
             print("ValueError", e)

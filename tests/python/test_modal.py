@@ -181,6 +181,6 @@ def test_flow_argument_is_checked():
     with pytest.raises(ValueError, match="flow must be one of"):
         ns.simulate(plant, PAIR, 1.0, np.ones(4), flow="fast")
     jordan = ns.Plant([[-1.0, 1.0], [0.0, -1.0]], [[0.0], [1.0]], [[1.0, 0.0]])
-    with pytest.raises(ValueError, match="diagonalisable"):
+    with pytest.raises(ValueError, match=r"flow='modal' refuses this plant \(defective\)"):
         ns.simulate(jordan, PAIR, 1.0, [1.0, 1.0], flow="modal")
     assert ns.Simulator(jordan, PAIR, 1.0, [1.0, 1.0]).flow == "taylor"

@@ -47,7 +47,7 @@ Results
 One row per run, in grid order: the swept values, then
 
 ``spikes``, ``steps``, ``termination`` (a :class:`neurospike.Termination` name, or ``"ERROR"``),
-``t_end``, ``last_spike_time``, ``min_isi``, ``min_isi_window``, ``ultimate_bound`` (max ``|x_i|`` over
+``flow`` (the flow method the run took, ``"taylor"`` or ``"modal"``; ``""`` for a row not run), ``t_end``, ``last_spike_time``, ``min_isi``, ``min_isi_window``, ``ultimate_bound`` (max ``|x_i|`` over
 the window ``[window_start, t_end]``, NaN if the run stopped before the window), ``max_abs_y_window``,
 ``x_final_0 ...``, ``diverged``, ``error`` (missing, or why the run could not be made), and the
 Theorem 1 figures (:mod:`neurospike.theory`) ``rho_min``, ``rho``, ``delta_bound``, ``delta_max``,
@@ -103,7 +103,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine import Termination
+from ..engine import Termination, flow_method
 from ..progress import progress_bar
 from ..validation import finite_real, non_negative_int, positive_int
 from .base import SweepBase, as_base
@@ -132,8 +132,9 @@ class _Plan:
     """The rows of a sweep cut into chunks: each chunk's task (plain data) and its table."""
 
     def __init__(self, b: SweepBase, names: list[str], cols: dict[str, np.ndarray], index: Any,
-                 rho: float | None, keep: list[int], workers: int, size: int, remote: bool = False) -> None:
-        self.remote = remote
+                 rho: float | None, keep: list[int], workers: int, size: int, remote: bool = False,
+                 flow: str = "auto") -> None:
+        self.remote, self.flow = remote, flow
         self.b, self.names, self.cols, self.index, self.rho, self.keep = b, names, cols, index, rho, keep
         self.R = len(next(iter(cols.values())))
         self.workers = workers
@@ -150,12 +151,12 @@ class _Plan:
         res = self._resolved(lo, hi)
         if self.columns:
             return columns.column_task(self.b, None if self.remote else self.system, res, 0, hi - lo, [k - lo for k in self.keep],
-                                       self.workers)
+                                       self.workers, self.flow)
         specs, sys_index = system_specs(self.b, res)
         xi0 = None if self.b.initial_potentials is None else np.tile(self.b.initial_potentials, (hi - lo, 1, 1))
         common = dict(max_jumps=int(self.b.max_jumps), state_bound=float(self.b.state_bound), xi0=xi0,
                       workers=self.workers)
-        return slice_task(common, res, specs, sys_index, 0, hi - lo, [k - lo for k in self.keep])
+        return dict(slice_task(common, res, specs, sys_index, 0, hi - lo, [k - lo for k in self.keep]), flow=self.flow)
 
     def table(self, q: int, outcome: dict) -> Any:
         """The DataFrame of chunk ``q`` (events keyed by grid position)."""
@@ -236,7 +237,8 @@ def _run_dask(plan: _Plan, cl: Any, report: Any, emit: Callable[[int, dict], Non
 
 def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = None, chunk_size: int | None = None,
           progress: bool | Callable[[int, int], None] = False, keep_events: Sequence[int] = (),
-          window_start: float | None = None, rho: float | None = None, out: str | os.PathLike | None = None) -> Any:
+          window_start: float | None = None, rho: float | None = None, out: str | os.PathLike | None = None,
+          flow: str = "auto") -> Any:
     """Run a parameter sweep or Monte Carlo set of runs and tabulate their metrics.
 
     Parameters
@@ -266,6 +268,10 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
         Stream the rows to this Parquet file chunk by chunk instead of returning them (bounded
         memory); a column ``row`` holds each row's grid position. On Ctrl-C every finished row
         is on disk.
+    flow : {"auto", "taylor", "modal"}, default "auto"
+        How every row computes its flows, as in :func:`neurospike.simulate`; the method each
+        row took is its ``flow`` column. A row whose plant refuses a forced ``"modal"`` (a
+        defective or ill-conditioned ``A``) is not run: the reason is in its ``error`` column.
 
     Returns
     -------
@@ -289,6 +295,7 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
             raise ValueError(f"rho must be in (0, 1), got {rho}")
     if workers is not None:
         workers = non_negative_int(workers, "workers")
+    flow = flow_method(flow)
     if chunk_size is not None:
         chunk_size = positive_int(chunk_size, "chunk_size")
     names, cols, index = grid_columns(grid, b)
@@ -305,11 +312,12 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
     try:
         if cl is None:
             size = chunk_size or (R if out is None else _STREAM_CHUNK)
-            plan = _Plan(b, names, cols, index, rho, keep, 0 if workers is None else int(workers), size)
+            plan = _Plan(b, names, cols, index, rho, keep, 0 if workers is None else int(workers), size,
+                         flow=flow)
         else:
             size = chunk_size or max(1, math.ceil(R / (4 * dask_threads(cl))))
             plan = _Plan(b, names, cols, index, rho, keep, 1 if workers is None else int(workers), size,
-                         remote=True)
+                         remote=True, flow=flow)
     except BaseException:
         if owned:
             cl.close()

@@ -73,7 +73,7 @@ def _signal_task(b: SweepBase, name: str, res: dict, lo: int, hi: int) -> dict |
 
 
 def column_task(b: SweepBase, system: engine.System | None, res: dict, lo: int, hi: int, keep: Sequence[int],
-                workers: int) -> dict:
+                workers: int, flow: str = "auto") -> dict:
     """Rows ``lo:hi`` of a resolved grid as plain data. With ``system`` None the task carries the
     base instead, and the worker builds the System (what a Dask task does: small to ship)."""
     entries = list(res["entries"])
@@ -85,7 +85,7 @@ def column_task(b: SweepBase, system: engine.System | None, res: dict, lo: int, 
                 xi0=xi0, entries=entries, entry_values=values, max_jumps=int(b.max_jumps),
                 state_bound=float(b.state_bound), workers=int(workers), keep=[k - lo for k in keep if lo <= k < hi],
                 noise=_signal_task(b, "noise", res, lo, hi), disturbance=_signal_task(b, "disturbance", res, lo, hi),
-                **neuron)
+                flow=flow, **neuron)
 
 
 def _neuron_errors(task: dict) -> dict[int, str]:
@@ -112,10 +112,12 @@ def run_columns(task: dict, progress: Callable[[int, int], None] | None = None) 
                            max_jumps=task["max_jumps"], state_bound=task["state_bound"], alpha=task["alpha"],
                            mu=task["mu"], delta=task["delta"], initial_potentials=task["xi0"],
                            matrix_entries=task["entries"], matrix_values=task["entry_values"],
-                           workers=task["workers"], keep_events=task["keep"], progress=progress, **signals)
+                           workers=task["workers"], keep_events=task["keep"], progress=progress,
+                           flow=task.get("flow", "auto"), **signals)
     out = empty_outcome(R, n, None)
     for k in ENGINE_COLUMNS:
         out[k] = getattr(res, k)
+    out["flow"] = engine.flow_names(res.flow)
     fs = res.final_states
     if fs.shape[1] == n:  # else no row could be made (the columns are all empty)
         out["final_state"] = fs

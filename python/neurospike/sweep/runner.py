@@ -51,9 +51,10 @@ def run_chunk(task: dict, progress: Callable[[int, int], None] | None = None) ->
         initial_potentials=None if xi0 is None else xi0[run_rows], t_final=task["t_final"][run_rows],
         max_jumps=int(task["max_jumps"]), state_bound=float(task["state_bound"]),
         window_start=task["window_start"][run_rows], workers=int(task["workers"]), keep_events=keep,
-        progress=progress)
+        progress=progress, flow=task.get("flow", "auto"))
     for k in ENGINE_COLUMNS:
         out[k][run_rows] = getattr(res, k)
+    out["flow"][run_rows] = engine.flow_names(res.flow)
     errors = res.error
     for q, r in enumerate(run_rows):
         if errors[q] is None:
@@ -128,4 +129,4 @@ def empty_outcome(R: int, n: int, msg: str | None) -> dict:
                 t_end=np.full(R, np.nan), last_spike_time=np.full(R, np.nan), min_isi=np.full(R, np.nan),
                 min_isi_window=np.full(R, np.nan), max_abs_x_window=np.full(R, np.nan),
                 max_abs_y_window=np.full(R, np.nan), final_state=np.full((R, n), np.nan), error=[msg] * R,
-                events={}, interrupted=False)
+                flow=np.full(R, "", dtype=object), events={}, interrupted=False)

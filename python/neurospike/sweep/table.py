@@ -118,6 +118,7 @@ def assemble(b, names, cols, index, res, outcomes, bounds, theory_cols):
     data["spikes"] = spikes
     data["steps"] = steps
     data["termination"] = term_str
+    data["flow"] = np.concatenate([o.get("flow", np.full(len(o["error"]), "", dtype=object)) for o in outcomes])
     data["t_end"] = t_end
     data["last_spike_time"] = cat("last_spike_time")
     data["min_isi"] = cat("min_isi")
