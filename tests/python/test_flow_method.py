@@ -2,6 +2,9 @@
 sweep outcome says which method the run took; sampling uses that method instead of choosing
 again; a forced method that refuses a plant says why."""
 
+import os
+import sys
+
 import numpy as np
 import pytest
 
@@ -9,6 +12,9 @@ import neurospike as ns
 import neurospike_cpp as cpp
 from neurospike.engine import run_batch
 from neurospike.sweep import SweepBase, sweep
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from reference_modal import reference_simulate  # noqa: E402
 
 PAIR = ns.NeuronPair(alpha=0.2, mu=0.5, delta=0.05)
 
@@ -68,6 +74,40 @@ def test_sampling_takes_the_run_s_method_not_a_new_choice():
     with pytest.raises(ValueError, match="not 'auto'"):
         cpp.sample_arc(rec.system, rec.segment_times, rec._z, rec.output_signs, res.t_end, t,
                        flow=cpp.FlowMethod.AUTO)
+
+
+def near_defective(seed=6):
+    """Eigenvalues -1 and -1 - 5e-4 with eigenvectors 5e-4 apart (cond(V) ~ 1e4, inside the
+    modal gate) and an actuator at -1e3: "auto" takes the modal flow, exact to about cond(V)
+    ulps only, where the Taylor flow is exact to a few."""
+    rng = np.random.default_rng(seed)
+    d = 5e-4 * rng.uniform(0.5, 2)
+    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
+    V = q @ np.array([[1.0, np.cos(d), 0.3], [0.0, np.sin(d), 0.2], [0.0, 0.0, 1.0]])
+    A = V @ np.diag([-1.0, -1.0 - 5e-4, -1e3]) @ np.linalg.inv(V)
+    B, C = rng.standard_normal((3, 1)), rng.standard_normal((1, 3))
+    return ns.Plant(A, B, C if (C @ B)[0, 0] > 0 else -C), rng.standard_normal(3)
+
+
+def test_samples_of_a_forced_taylor_run_are_the_taylor_flow_s():
+    # Sampled on the modal flow (a new "auto" choice), this run's potentials read up to
+    # 2e-12 delta above their threshold just before the spikes; on its own flow they read the
+    # threshold the oracle gives there, to rounding.
+    plant, x0 = near_defective()
+    pair = ns.NeuronPair(alpha=0.3, mu=0.2, delta=0.04)
+    assert ns.Simulator(plant, pair, 1.0, x0).flow == "modal"
+    res = ns.simulate(plant, pair, 4.0, x0, flow="taylor", max_jumps=6)
+    ref = reference_simulate(plant.A.tolist(), plant.B.tolist(), plant.C.tolist(),
+                             [dict(alpha=0.3, mu=0.2, delta=0.04, output=0, input=0)], x0.tolist(), 4.0,
+                             max_spikes=6)["spikes"]
+    assert len(res.spikes) == len(ref) == 6
+    assert np.max(np.abs(res.spikes.time - np.array([float(s["time"]) for s in ref]))) <= 1e-13
+    before = np.nextafter(res.spikes.time, -np.inf)
+    xi = res.sample(before).potentials[0]  # (2, spikes)
+    fired = xi[res.spikes.neuron - 1, np.arange(len(ref))]
+    oracle = np.array([float(s["potentials_before"][0][s["neuron"] - 1]) for s in ref])
+    assert np.max(np.abs(fired - oracle)) <= 64 * np.finfo(float).eps * 0.04
+    assert xi.max() <= 0.04 * (1 + 64 * np.finfo(float).eps)
 
 
 def test_a_refused_method_says_why():
