@@ -291,3 +291,30 @@ TEST(Flow, UnrolledOutputsMatchLongDouble) {
     }
   }
 }
+
+// The METHODS table: every method a user can force has one row, named as its enum value, and
+// makes a flow that says it is that method, with the layout every method shares.
+TEST(Flow, EveryMethodOfTheTableMakesItsFlow) {
+  System s;
+  s.A = (Eigen::MatrixXd(2, 2) << -1.0, 0.5, 0.0, -3.0).finished();
+  s.B = Eigen::MatrixXd::Ones(2, 1);
+  s.C = Eigen::MatrixXd::Ones(1, 2);
+  NeuronPair p;
+  p.alpha[0] = p.alpha[1] = 0.2;
+  p.mu[0] = p.mu[1] = 0.5;
+  p.delta[0] = p.delta[1] = 0.05;
+  s.pairs = {p};
+  ASSERT_EQ(flow_methods().size(), 2u);
+  int expected = 1;
+  for (const FlowMethodInfo& info : flow_methods()) {
+    EXPECT_EQ(static_cast<int>(info.method), expected++);
+    EXPECT_STREQ(info.name, to_string(info.method));
+    Refusal why;
+    const std::unique_ptr<Flow> f = info.make(s, why);
+    ASSERT_TRUE(f) << info.name << ": " << why.detail;
+    EXPECT_EQ(f->method(), info.method);
+    EXPECT_EQ(f->dim(), augmented_dim(s));
+    EXPECT_EQ(f->watched(), watched_outputs(s));
+    EXPECT_EQ(make_flow(s, info.method)->method(), info.method);
+  }
+}
