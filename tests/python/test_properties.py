@@ -215,11 +215,9 @@ def test_jumps_are_alpha_along_B_and_match_the_engine_state(case):
     np.testing.assert_array_equal(sp.state_before[same + 1], sp.state_after[same])
     np.testing.assert_array_equal(sp.potentials_before[same + 1], sp.potentials_after[same])
     # the engine's own post-jump state at each jump instant (sample returns post-jump
-    # values) is the recorded state_after of the last spike of that instant.  A jump at
-    # t_end itself is skipped (see test_bad_input / the report: sample(t_end) there is the
-    # pre-jump value).
+    # values) is the recorded state_after of the last spike of that instant, at t_end too.
     last = np.r_[np.diff(sp.time) > 0, True]
-    sel = last & (sp.time < res.t_end)
+    sel = last
     if np.any(sel):
         s = res.sample(sp.time[sel])
         np.testing.assert_array_equal(s.states.T, sp.state_after[sel])
