@@ -14,8 +14,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import missing_tool
-from viewers import free_port, wait_port
+from viewers import free_port, rerun_exe, wait_port
 
 import neurospike as ns
 from neurospike.cli import main, summarize
@@ -346,13 +345,10 @@ after = "zero"
 # ----------------------------------------------------------------------------------------------- viewer sinks
 def test_connect_streams_to_a_running_server(tmp_path):
     """--connect URL: a `rerun --save` receiver gets the recording."""
-    import shutil
     import time
     import warnings
 
-    exe = shutil.which("rerun")
-    if exe is None:
-        missing_tool("rerun executable not available")
+    exe = rerun_exe()  # rerun-sdk's own: a dependency, so missing is a failure, not a skip
     port = free_port()
     received = tmp_path / "received.rrd"
     # own session: `rerun` may be a launcher that starts the real binary as a child; stop the whole group
@@ -360,7 +356,7 @@ def test_connect_streams_to_a_running_server(tmp_path):
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         if not wait_port(port, 20):
-            missing_tool("rerun --save receiver did not start")
+            pytest.fail("rerun --save receiver did not start")  # rerun-sdk's own viewer
         url = f"rerun+http://127.0.0.1:{port}/proxy"
         proc = subprocess.run([sys.executable, "-m", "neurospike.cli", "run", "paper", "--connect", url, "--json",
                                "--no-progress"], capture_output=True, text=True, cwd=tmp_path, timeout=120)

@@ -338,7 +338,7 @@ def test_every_hybrid_arc_row_is_logged(tmp_path, mode, case):
     elif case == "simultaneous":
         pairs = [ns.NeuronPair(0.5, 0.5, 0.1), ns.NeuronPair(0.5, 0.5, 0.1)]
     else:
-        pairs, kw = [ns.NeuronPair(0.01, 0.5, 0.1)], {"state_bound": 3.0}
+        pairs, kw = [ns.NeuronPair(0.01, 0.5, 0.1)], {"state_bound": 3.0, "stop_diverged": False}
     path = tmp_path / f"{case}.rrd"
     if mode == "post":
         res = ns.simulate(plant, pairs, 2.0, [1.0], **kw)
