@@ -13,11 +13,6 @@ constexpr double kMargin = 1e-6;  // against rounding: see DivergenceTest
 
 DivergenceTest::DivergenceTest(const System& sys) : n_(sys.nstates()) {
   if (sys.has_signals()) return;  // a disturbance or noise is not bounded by this argument
-  const Eigen::MatrixXd S = 0.5 * (sys.A + sys.A.transpose());
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S, Eigen::EigenvaluesOnly);
-  if (es.info() != Eigen::Success) return;
-  // The eigenvalue to rounding of ||A||, and every rate a little worse than computed.
-  growth_ = es.eigenvalues().minCoeff() - kMargin * S.cwiseAbs().rowwise().sum().maxCoeff();
   weight_.assign(static_cast<std::size_t>(2 * sys.npairs()), 0.0);
   for (Eigen::Index k = 0; k < sys.npairs(); ++k) {
     const NeuronPair& p = sys.pairs[static_cast<std::size_t>(k)];
@@ -31,6 +26,15 @@ DivergenceTest::DivergenceTest(const System& sys) : n_(sys.nstates()) {
     pull_ += b * c * most;
   }
   pull_ *= 1.0 + kMargin;
+  // lambda_min(S) <= S_ii = A_ii (the Rayleigh quotient of e_i): most plants, with some
+  // A_ii <= pull, are settled here without the O(n^3) eigenvalues.
+  growth_ = sys.A.diagonal().minCoeff();
+  if (!(growth_ > pull_)) return;
+  const Eigen::MatrixXd S = 0.5 * (sys.A + sys.A.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S, Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success) return;
+  // The eigenvalue to rounding of ||A||, and every rate a little worse than computed.
+  growth_ = es.eigenvalues().minCoeff() - kMargin * S.cwiseAbs().rowwise().sum().maxCoeff();
   applies_ = growth_ > pull_;
 }
 

@@ -28,7 +28,7 @@ class DivergenceTest {
   explicit DivergenceTest(const System& system);
   // True when g > 0: some states provably diverge, and proves() is worth asking.
   bool applies() const { return applies_; }
-  double growth() const { return growth_; }      // m
+  double growth() const { return growth_; }      // m, or min A_ii >= m where that rules the test out
   double pull_back() const { return pull_; }     // the kicks' largest rate, per unit of ||x||
   // True when the augmented state z = [x; xi; ...] is one of those states.
   bool proves(const double* z) const;
