@@ -15,6 +15,8 @@ option(NEUROSPIKE_BUILD_TESTS "Build the C++ tests (default: only outside scikit
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
+# LAPACK for the block decomposition's Schur form, reordering and Sylvester solves (blocks.cpp).
+find_package(LAPACK REQUIRED)
 
 # The engine: a static, position-independent library with hidden symbols, linked both into
 # the Python module and into the C++ tests so that both exercise the same code.
@@ -25,13 +27,14 @@ add_library(neurospike_core STATIC
   cpp/src/flow.cpp
   cpp/src/flow_modal.cpp
   cpp/src/modal.cpp
+  cpp/src/blocks.cpp
   cpp/src/simulator.cpp
   cpp/src/sample.cpp
   cpp/src/batch.cpp
   cpp/src/random_signal.cpp
 )
 target_include_directories(neurospike_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
-target_link_libraries(neurospike_core PUBLIC Eigen3::Eigen Threads::Threads)
+target_link_libraries(neurospike_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE LAPACK::LAPACK)
 set_target_properties(neurospike_core PROPERTIES
   POSITION_INDEPENDENT_CODE ON
   CXX_VISIBILITY_PRESET hidden
@@ -71,9 +74,13 @@ elseif(NEUROSPIKE_BUILD_TESTS)
     tests/cpp/test_geometry.cpp
     tests/cpp/test_batch.cpp
     tests/cpp/test_modal.cpp
+    tests/cpp/test_blocks.cpp
   )
   target_link_libraries(neurospike_tests PRIVATE neurospike_core GTest::gtest GTest::gtest_main)
   target_compile_options(neurospike_tests PRIVATE -Wall -Wextra $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
+  # The set-up cost of the block decomposition against dgeev and the modal basis.
+  add_executable(bench_blocks tools/bench_blocks.cpp)
+  target_link_libraries(bench_blocks PRIVATE neurospike_core LAPACK::LAPACK)
   include(GoogleTest)
   gtest_discover_tests(neurospike_tests DISCOVERY_TIMEOUT 60)
 endif()

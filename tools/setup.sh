@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 test_deps=0
 [[ "${1:-}" == "--test" ]] && test_deps=1
 
-apt_packages=(g++ cmake ninja-build libeigen3-dev python3-venv python3-dev)
+apt_packages=(g++ cmake ninja-build libeigen3-dev libopenblas-dev liblapack-dev python3-venv python3-dev)
 if (( test_deps )); then
   apt_packages+=(libgtest-dev mesa-vulkan-drivers clang libclang-rt-14-dev chromium)
 fi
