@@ -177,31 +177,38 @@ std::vector<Split> cluster(MatrixXd& T, MatrixXd& U, double max_coupling) {
           break;
         }
       }
-      // The rest's eigenvalue nearest to the block's joins it (single linkage).
+      // The rest's eigenvalue nearest to the block's joins it, and with it every other within
+      // twice that distance of the block as it was: the eigenvalues of a Jordan block split by
+      // rounding lie on a circle, and one retry per member would cost O(n^4) on a large one.
       std::vector<Cd> mine;
       for (Index i = k; i < k + p; i += diagonal_size(T, i)) mine.push_back(schur_eigenvalue(T, i));
-      Index best = k + p;
-      double best_d = std::numeric_limits<double>::infinity();
-      for (Index j = k + p; j < n; j += diagonal_size(T, j)) {
-        const Cd mu = schur_eigenvalue(T, j);
-        for (const Cd& l : mine) {
-          const double d = std::min(std::abs(l - mu), std::abs(l - std::conj(mu)));
-          if (d < best_d) {
-            best_d = d;
-            best = j;
+      double reach = -1.0;
+      for (;;) {
+        Index best = -1;
+        double best_d = std::numeric_limits<double>::infinity();
+        for (Index j = k + p; j < n; j += diagonal_size(T, j)) {
+          const Cd mu = schur_eigenvalue(T, j);
+          for (const Cd& l : mine) {
+            const double d = std::min(std::abs(l - mu), std::abs(l - std::conj(mu)));
+            if (d < best_d) {
+              best_d = d;
+              best = j;
+            }
           }
         }
+        if (best < 0 || (reach >= 0.0 && best_d > reach)) break;
+        if (reach < 0.0) reach = 2.0 * best_d;
+        if (best == k + p) {
+          p += diagonal_size(T, best);
+          continue;
+        }
+        int ifst = to_int(best) + 1, ilst = to_int(k + p) + 1, info = 0;
+        dtrexc_("V", &nn, T.data(), &nn, U.data(), &nn, &ifst, &ilst, work.data(), &info, 1);
+        // A swap refused (the two blocks too close to exchange stably) leaves the moving block
+        // at ilst: everything up to it joins.
+        const Index at = static_cast<Index>(ilst - 1);
+        p = at + diagonal_size(T, at) - k;
       }
-      if (best == k + p) {
-        p += diagonal_size(T, best);
-        continue;
-      }
-      int ifst = to_int(best) + 1, ilst = to_int(k + p) + 1, info = 0;
-      dtrexc_("V", &nn, T.data(), &nn, U.data(), &nn, &ifst, &ilst, work.data(), &info, 1);
-      // A swap refused (the two blocks too close to exchange stably) leaves the moving block
-      // at ilst: everything up to it joins.
-      const Index at = static_cast<Index>(ilst - 1);
-      p = at + diagonal_size(T, at) - k;
     }
     k += p;
   }

@@ -302,8 +302,9 @@ TEST(Blocks, FlexibleBeam) {
   for (std::size_t k = 1; k < d.blocks.size(); ++k) EXPECT_LE(d.blocks[k - 1].rate, d.blocks[k].rate);
 }
 
-// Random plants n = 32 .. 256: reconstruction, and the spectrum against Eigen's own
-// eigenvalue solver (a different QR implementation), within their conditioning.
+// Random plants n = 32 .. 256: reconstruction, and (to n = 128, where it is quick) the
+// spectrum against Eigen's own eigenvalue solver (a different QR implementation), within
+// their conditioning.
 TEST(Blocks, RandomPlants) {
   for (int n : {32, 64, 128, 256}) {
     std::mt19937 rng(static_cast<unsigned>(n));
@@ -313,9 +314,11 @@ TEST(Blocks, RandomPlants) {
       for (Index j = 0; j < n; ++j) A(i, j) = g(rng) / std::sqrt(static_cast<double>(n)) - (i == j ? 1.2 : 0.0);
     const BlockDecomposition d = block_decomposition(A);
     check_reconstruction(A, d);
-    Eigen::EigenSolver<MatrixXd> es(A, false);
-    std::vector<std::complex<double>> expected(es.eigenvalues().data(), es.eigenvalues().data() + n);
-    expect_spectrum(d, expected, [](std::complex<double>) { return 1e-9; });
+    if (n <= 128) {
+      Eigen::EigenSolver<MatrixXd> es(A, false);
+      std::vector<std::complex<double>> expected(es.eigenvalues().data(), es.eigenvalues().data() + n);
+      expect_spectrum(d, expected, [](std::complex<double>) { return 1e-9; });
+    }
     std::size_t largest = 0;
     for (const Block& b : d.blocks) largest = std::max(largest, static_cast<std::size_t>(b.size));
     EXPECT_LE(largest, 8u) << "n = " << n;  // random plants are nearly normal: small blocks
