@@ -274,36 +274,82 @@ struct Refined {
   double correction = 0.0, residual = 0.0;
 };
 
-// The blocks made the oblique projections A_i = (Y_i X_i)^-1 Y_i A X_i of the float A on the
-// basis as stored: D_i += Y_i (A X - X D)_i against the exact residual converges to them at
-// the rate ||I - Y_i X_i|| ~ eps cond. A backward stable Schur form alone leaves the blocks
-// off by ~eps ||A||: on a stiff plant the slow eigenvalues then lose digits that this gets
-// back. The basis is not corrected: a correction would be of the order of its own rounding,
-// and the couplings left, Y_i A X_j (i != j), of order eps ||A|| whatever double arithmetic
-// does, move the blocks' eigenvalues only to second order. A X is formed once (3 products of
-// n^3), each step costs O(n sum size_i^2).
-Refined refine(const MatrixXd& As, const MatrixXd& X, const MatrixXd& Xinv, const std::vector<Split>& blocks,
-               std::vector<MatrixXd>& D, int iterations) {
+// One pair's Newton correction of the basis, S_i Z - Z S_j = -F_ij (S the standardised Schur
+// blocks, which the refined blocks differ from by rounding), into Z at (oi, oj). Left zero when
+// the pair is one eigenspace to working precision (A = 0, repeated decoupled eigenvalues):
+// a correction is small, a large one means the equation is singular, not the basis wrong.
+void pair_correction(const MatrixXd& Si, const MatrixXd& Sj, const MatrixXd& F, Index oi, Index oj, MatrixXd& Z) {
+  const Index p = Si.rows(), q = Sj.rows();
+  constexpr double kLargest = 1e-3;
+  if (p * q <= 4) {
+    double K[4][4] = {}, b[4];
+    const int pi = static_cast<int>(p), qi = static_cast<int>(q);
+    double big = 0.0;
+    for (int jj = 0; jj < qi; ++jj)
+      for (int ii = 0; ii < pi; ++ii) {
+        const int row = jj * pi + ii;
+        b[row] = -F(oi + ii, oj + jj);
+        for (int kk = 0; kk < pi; ++kk) K[row][jj * pi + kk] += Si(ii, kk);
+        for (int ll = 0; ll < qi; ++ll) K[row][ll * pi + ii] -= Sj(ll, jj);
+        big = std::max({big, std::abs(Si(ii, ii)), std::abs(Sj(jj, jj))});
+      }
+    solve_small(K, b, pi * qi, std::max(kEps * big, std::numeric_limits<double>::min()));
+    for (int r = 0; r < pi * qi; ++r)
+      if (!(std::abs(b[r]) <= kLargest)) return;
+    for (int jj = 0; jj < qi; ++jj)
+      for (int ii = 0; ii < pi; ++ii) Z(oi + ii, oj + jj) = b[jj * pi + ii];
+    return;
+  }
+  MatrixXd C = -F.block(oi, oj, p, q);
+  const int m = to_int(p), nn = to_int(q), isgn = -1;
+  double scale = 1.0;
+  int info = 0;
+  dtrsyl_("N", "N", &isgn, &m, &nn, Si.data(), &m, Sj.data(), &nn, C.data(), &m, &scale, &info, 1, 1);
+  if (info == 0 && scale == 1.0 && C.allFinite() && C.cwiseAbs().maxCoeff() <= kLargest) Z.block(oi, oj, p, q) = C;
+}
+
+// Newton refinement of A X = X D against exact residuals R = A X - X D: with F = X^-1 R, the
+// blocks take D_i += F_ii and the basis X (I + Z), X^-1 (I - Z), S_i Z_ij - Z_ij S_j = -F_ij.
+// A backward stable Schur form leaves both off by ~eps ||A||: on a stiff plant the slow
+// eigenvalues lose digits, and the couplings between slow blocks, Y_i A X_j, are then as
+// large as eps ||A|| against rates of order 1, which a flow in block coordinates would
+// integrate. After one step they are ~eps |lambda| cond. The last step corrects only the
+// blocks (D_i += Y_i R_i, the projection of A on the final basis) and measures: each step
+// costs three products of n^3 for A X, the others two more for X^-1 R and one for the basis.
+Refined refine(const MatrixXd& As, MatrixXd& X, MatrixXd& Xinv, const std::vector<Split>& blocks,
+               const std::vector<MatrixXd>& S, std::vector<MatrixXd>& D, int iterations) {
   Refined out;
-  if (iterations == 0) return out;
-  MatrixXd P, Q;
-  exact_product(As, X, P, Q);
-  double rnorm = 0.0;
+  const Index n = As.rows();
   const double normA = norm1(As);
+  MatrixXd P, Q, R(n, n), F, Z(n, n);
+  if (iterations == 0) return out;
   for (int it = 0; it < iterations; ++it) {
+    exact_product(As, X, P, Q);
+    for (std::size_t b = 0; b < blocks.size(); ++b)
+      R.middleCols(blocks[b].offset, blocks[b].size) = block_residual(P, Q, X, blocks[b], D[b]);
+    const bool last = it + 1 == iterations;
     out.correction = 0.0;
-    rnorm = 0.0;
+    if (!last) gemm(Xinv, false, R, false, 1.0, 0.0, F);
     for (std::size_t b = 0; b < blocks.size(); ++b) {
-      const MatrixXd R = block_residual(P, Q, X, blocks[b], D[b]);
-      rnorm = std::max(rnorm, norm1(R));
-      const MatrixXd dD = Xinv.middleRows(blocks[b].offset, blocks[b].size) * R;
+      const Index o = blocks[b].offset, sz = blocks[b].size;
+      const MatrixXd dD = last ? MatrixXd(Xinv.middleRows(o, sz) * R.middleCols(o, sz)) : MatrixXd(F.block(o, o, sz, sz));
       const double scale = std::max(norm1(D[b]), kEps * normA);
       out.correction = std::max(out.correction, scale > 0.0 ? norm1(dD) / scale : 0.0);
       D[b] += dD;
     }
+    const double denom = normA * norm1(X);
+    out.residual = denom > 0.0 ? norm1(R) / denom : 0.0;
+    if (last) break;
+    Z.setZero();
+    for (std::size_t i = 0; i < blocks.size(); ++i)
+      for (std::size_t j = 0; j < blocks.size(); ++j)
+        if (i != j) pair_correction(S[i], S[j], F, blocks[i].offset, blocks[j].offset, Z);
+    MatrixXd T;  // BLAS forbids the output to alias an input
+    gemm(X, false, Z, false, 1.0, 0.0, T);
+    X += T;
+    gemm(Z, false, Xinv, false, 1.0, 0.0, T);
+    Xinv -= T;
   }
-  const double denom = normA * norm1(X);
-  out.residual = denom > 0.0 ? rnorm / denom : 0.0;
   return out;
 }
 
@@ -439,7 +485,7 @@ BlockDecomposition block_decomposition(const MatrixXd& A, const BlockOptions& op
     Xinv.middleRows(s.offset, s.size) *= std::ldexp(1.0, -k);
   }
   // 4. Refine against exact residuals.
-  const Refined r = refine(As, X, Xinv, splits, D, options.refinements);
+  const Refined r = refine(As, X, Xinv, splits, S, D, options.refinements);
   BlockDecomposition out;
   out.correction = r.correction;
   out.residual = r.residual;

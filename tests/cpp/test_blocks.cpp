@@ -251,6 +251,15 @@ TEST(Blocks, StiffEigenvaluesToTheUlp) {
     std::printf("seed %u: slow eigenvalues unrefined off by %.3g, refined to the ulp\n", seed, worst);
     std::vector<std::complex<double>> expected(lam.begin(), lam.end());
     expect_spectrum(d, expected, [](std::complex<double> e) { return 2 * kEps * std::abs(e); });
+    // The couplings left between slow blocks (which a flow in block coordinates neglects) are
+    // of the order of eps times the slow rates, not eps ||A|| = 4e-10.
+    const MatrixL C = d.Xinv.cast<long double>() * A.cast<long double>() * d.X.cast<long double>();
+    for (const Block& a : d.blocks)
+      for (const Block& b : d.blocks)
+        if (a.offset != b.offset && a.rate < 10.0 && b.rate < 10.0) {
+          EXPECT_LE(std::abs(static_cast<double>(C(a.offset, b.offset))), 64 * kEps * 10.0 * d.condition)
+              << "coupling of the slow blocks at " << a.offset << " and " << b.offset;
+        }
   }
 }
 

@@ -17,11 +17,11 @@
 //      end in one block; well separated fast and slow eigenvalues in different ones.
 //   3. X = U (I - Zhat)^-1 and X^-1 = (I - Zhat) U^T, where Zhat holds every accepted Z
 //      (the product of the unit block-triangular steps has this closed-form inverse).
-//   4. Refinement of the blocks against residuals A X - X D formed with error-free products
-//      (Ozaki's splitting of the matrix product into exactly computed parts): each block
-//      becomes the projection (Y_i X_i)^-1 Y_i A X_i of the float A (Y_i its rows of X^-1)
-//      to the rounding of its own entries rather than of ||A||, so the slow eigenvalues of a
-//      stiff plant are those of the float A to ulps, as in the modal basis.
+//   4. Newton refinement of A X = X D against residuals formed with error-free products
+//      (Ozaki's splitting of the matrix product into exactly computed parts): the blocks and
+//      the couplings left between them become exact to the rounding of the blocks' own
+//      entries rather than of ||A||, so the slow eigenvalues of a stiff plant are those of
+//      the float A to ulps, as in the modal basis, and the slow blocks' flow is that of A.
 // Cost: about 2x numpy.linalg.eig (dgeev) for n = 32 .. 256 (tools/bench_blocks.py), more
 // only when a cluster is built one eigenvalue at a time over many retries.
 #pragma once
@@ -71,7 +71,7 @@ struct Block {
 struct BlockOptions {
   double max_coupling = 10.0;   // largest ||Z||_F of an accepted split (see step 2)
   double max_condition = 1e4;   // largest ||X||_1 ||X^-1||_1 (balanced) reported as Success
-  int refinements = 2;          // steps of step 4 (the second checks the first converged)
+  int refinements = 2;          // steps of step 4 (the last corrects the blocks only, and measures)
 };
 
 struct BlockDecomposition {
