@@ -58,6 +58,7 @@ if(DEFINED SKBUILD)
     cpp/bindings/bind_system.cpp
     cpp/bindings/bind_simulator.cpp
     cpp/bindings/bind_batch.cpp
+    cpp/bindings/bind_blocks.cpp
   )
   target_link_libraries(neurospike_cpp PRIVATE neurospike_core)
   target_compile_options(neurospike_cpp PRIVATE -Wall -Wextra)

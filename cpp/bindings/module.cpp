@@ -6,6 +6,7 @@ namespace py = pybind11;
 void bind_system(py::module_& m);
 void bind_simulator(py::module_& m);
 void bind_batch(py::module_& m);
+void bind_blocks(py::module_& m);
 
 PYBIND11_MODULE(neurospike_cpp, m) {
   m.doc() = R"doc(
@@ -21,4 +22,5 @@ it can also be used on its own.
   bind_system(m);
   bind_simulator(m);
   bind_batch(m);
+  bind_blocks(m);
 }
