@@ -2,8 +2,6 @@
 
 #include "neurospike/balance.hpp"
 
-#include <Eigen/Eigenvalues>
-
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -162,8 +160,10 @@ std::vector<Split> cluster(MatrixXd& T, MatrixXd& U, double max_coupling) {
   std::vector<Split> out;
   std::vector<double> work(static_cast<std::size_t>(n));
   MatrixXd Z;
+  const double near = std::sqrt(kEps) * T.cwiseAbs().maxCoeff();
   for (Index k = 0; k < n;) {
     Index p = diagonal_size(T, k);
+    int failures = 0;
     for (;;) {
       if (k + p == n) {
         out.push_back({k, p, 0.0});
@@ -178,8 +178,13 @@ std::vector<Split> cluster(MatrixXd& T, MatrixXd& U, double max_coupling) {
         }
       }
       // The rest's eigenvalue nearest to the block's joins it, and with it every other within
-      // twice that distance of the block as it was: the eigenvalues of a Jordan block split by
-      // rounding lie on a circle, and one retry per member would cost O(n^4) on a large one.
+      // twice that distance of the block as it was, or within sqrt(eps) ||T|| (numerically
+      // one eigenvalue: a split from it would need a coupling below ~1e-8 ||T||). From the
+      // third failure on the block at least doubles: the eigenvalues of a Jordan block of
+      // size k split by rounding lie on a circle of radius ~eps^(1/k), and one retry per
+      // member would cost O(n^4) on a large one; doubling keeps it O(n^3).
+      ++failures;
+      const Index before = p;
       std::vector<Cd> mine;
       for (Index i = k; i < k + p; i += diagonal_size(T, i)) mine.push_back(schur_eigenvalue(T, i));
       double reach = -1.0;
@@ -196,8 +201,8 @@ std::vector<Split> cluster(MatrixXd& T, MatrixXd& U, double max_coupling) {
             }
           }
         }
-        if (best < 0 || (reach >= 0.0 && best_d > reach)) break;
-        if (reach < 0.0) reach = 2.0 * best_d;
+        if (best < 0 || (reach >= 0.0 && best_d > reach && (failures < 3 || p >= 2 * before))) break;
+        if (reach < 0.0) reach = std::max(2.0 * best_d, near);
         if (best == k + p) {
           p += diagonal_size(T, best);
           continue;
@@ -254,6 +259,18 @@ void exact_product(const MatrixXd& A, const MatrixXd& X, MatrixXd& exact, Matrix
 MatrixXd block_residual(const MatrixXd& P, const MatrixXd& Q, const MatrixXd& X, const Split& b, const MatrixXd& D) {
   const Index n = X.rows(), o = b.offset, s = b.size;
   MatrixXd R(n, s);
+  if (s > 8) {
+    // A large cluster: X_b D_b by the same error-free splitting as A X, O(n s^2) in BLAS.
+    MatrixXd P2, Q2;
+    exact_product(X.middleCols(o, s), D, P2, Q2);
+    for (Index j = 0; j < s; ++j)
+      for (Index i = 0; i < n; ++i) {
+        double hi, e;
+        two_sum(P(i, o + j), -P2(i, j), hi, e);
+        R(i, j) = hi + ((e + Q(i, o + j)) - Q2(i, j));
+      }
+    return R;
+  }
   for (Index j = 0; j < s; ++j)
     for (Index i = 0; i < n; ++i) {
       double hi = P(i, o + j), lo = Q(i, o + j);
@@ -353,7 +370,9 @@ Refined refine(const MatrixXd& As, MatrixXd& X, MatrixXd& Xinv, const std::vecto
   return out;
 }
 
-void describe(Block& b) {
+// The block's eigenvalues and their extremes; a cluster's read from its Schur block S (those
+// of the refined block differ by rounding, amplified by the cluster's own conditioning).
+void describe(Block& b, const MatrixXd& S) {
   const MatrixXd& M = b.matrix;
   b.eigenvalues.clear();
   if (b.size == 1) {
@@ -372,8 +391,11 @@ void describe(Block& b) {
       b.eigenvalues.push_back({r != 0.0 ? det / r : 0.0, 0.0});
     }
   } else {
-    Eigen::EigenSolver<MatrixXd> es(M, false);
-    for (Index i = 0; i < b.size; ++i) b.eigenvalues.push_back(es.eigenvalues()[i]);
+    for (Index i = 0; i < b.size; i += diagonal_size(S, i)) {
+      const Cd l = schur_eigenvalue(S, i);
+      b.eigenvalues.push_back(l);
+      if (diagonal_size(S, i) == 2) b.eigenvalues.push_back(std::conj(l));
+    }
   }
   b.min_real = std::numeric_limits<double>::infinity();
   b.max_real = -std::numeric_limits<double>::infinity();
@@ -506,7 +528,7 @@ BlockDecomposition block_decomposition(const MatrixXd& A, const BlockOptions& op
                           options.max_coupling * options.max_coupling *
                               std::min(std::abs(S[b](0, 1)), std::abs(S[b](1, 0)));
     bl.kind = bl.size == 1 ? BlockKind::Real : pair ? BlockKind::ComplexPair : BlockKind::Cluster;
-    describe(bl);
+    describe(bl, S[b]);
     bl.projector_norm = X.middleCols(bl.offset, bl.size).norm() * Xinv.middleRows(bl.offset, bl.size).norm();
   }
   std::vector<std::size_t> order(blocks.size());
