@@ -13,7 +13,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['BatchOutcome', 'BatchResult', 'FlowMethod', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'run', 'run_batch', 'run_sweep', 'sample_arc']
+__all__: list[str] = ['BatchOutcome', 'BatchResult', 'FlowMethod', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'block_decomposition', 'run', 'run_batch', 'run_sweep', 'sample_arc']
 class NeuronPair:
     """
     A pair of leaky integrate-and-fire neurons on one output and one input of the plant.
@@ -476,6 +476,19 @@ class RandomSignal:
         """
         Second seed word (0 disturbance, 1 noise).
         """
+def block_decomposition(A: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"], *, max_coupling: typing.SupportsFloat | typing.SupportsIndex = 10.0, max_condition: typing.SupportsFloat | typing.SupportsIndex = 10000.0, refinements: typing.SupportsInt | typing.SupportsIndex = 2) -> dict:
+    """
+    Block-diagonal decomposition A = X diag(A_1 .. A_m) X^-1 (real Schur form, reordering and
+    Sylvester splits with ||Z||_F <= max_coupling, blocks refined against exact residuals).
+    
+    Returns a dict: ``info`` ("success", "invalid input", "no convergence", "ill-conditioned",
+    "not accurate") and ``message``; ``X``, ``Xinv``; ``condition`` (||X||_1 ||X^-1||_1,
+    balanced); ``correction`` (relative last refinement step); ``residual``
+    (||A X - X D||_1 / (||A||_1 ||X||_1)); ``blocks``, slow to fast, each a dict with ``offset``,
+    ``size``, ``kind`` ("real", "complex pair", "cluster"), ``matrix``, ``eigenvalues``,
+    ``min_real``, ``max_real``, ``max_imag``, ``rate`` (largest |lambda|), ``coupling`` (||Z||_F
+    of its split) and ``projector_norm``.
+    """
 def run(system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO) -> tuple:
     """
     A whole run in one call, for short runs where crossing into Python costs as much as the run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination as an int code of Termination, time, state, potentials, Metrics, spikes as in Simulator.take_spikes, segments as in Simulator.take_segments or None without record). Positional arguments are accepted (keyword matching costs a microsecond here). Releases the GIL; Ctrl-C stops with INTERRUPTED.
