@@ -22,8 +22,12 @@
 //      the couplings left between them become exact to the rounding of the blocks' own
 //      entries rather than of ||A||, so the slow eigenvalues of a stiff plant are those of
 //      the float A to ulps, as in the modal basis, and the slow blocks' flow is that of A.
-// Cost: about 2x numpy.linalg.eig (dgeev) for n = 32 .. 256 (tools/bench_blocks.py), more
-// only when a cluster is built one eigenvalue at a time over many retries.
+// Cost: 1.3 - 1.5x numpy.linalg.eig (dgeev with eigenvectors) on random plants n = 32 .. 256,
+// 1.5 - 3x on structured ones (a Jordan block of 240, repeated oscillators), measured by
+// tools/bench_blocks.py: dgees ~ dgeev, splits O(n^2) per block, refinement 9 products of
+// n^3. A random plant of n = 1000 has eigenvalue condition numbers ~30 > max_coupling, and
+// comes out as one cluster of 992 (4.6x eig); max_coupling = 30 splits it into 512 blocks
+// (2.3x) at ||X|| ||X^-1|| = 4.9e4, above max_condition.
 #pragma once
 
 #include <Eigen/Dense>
