@@ -81,8 +81,9 @@ elseif(NEUROSPIKE_BUILD_TESTS)
   )
   target_link_libraries(neurospike_tests PRIVATE neurospike_core GTest::gtest GTest::gtest_main)
   target_compile_options(neurospike_tests PRIVATE -Wall -Wextra $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
-  # The set-up cost of the block decomposition against dgeev and the modal basis.
-  add_executable(bench_blocks tools/bench_blocks.cpp)
+  # The set-up cost of the block decomposition against dgeev and the modal basis; a benchmark,
+  # so built only on request: cmake --build build/ctest --target bench_blocks
+  add_executable(bench_blocks EXCLUDE_FROM_ALL tools/bench_blocks.cpp)
   target_link_libraries(bench_blocks PRIVATE neurospike_core LAPACK::LAPACK)
   include(GoogleTest)
   gtest_discover_tests(neurospike_tests DISCOVERY_TIMEOUT 60)
