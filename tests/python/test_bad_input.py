@@ -252,8 +252,11 @@ def test_simulate_extreme_magnitudes_terminate_with_a_clear_cause():
     with pytest.raises(ValueError, match="steps"):
         _sim(plant=ns.Plant([[1e300]], [[1.0]], [[1.0]]))
     # ... while a run that overflows within the step budget stops as NON_FINITE
-    assert _sim(plant=ns.Plant([[1e3]], [[1.0]], [[1.0]]), initial_state=[1e300], state_bound=math.inf,
-                pairs=ns.NeuronPair(alpha=0.5, mu=0.5, delta=1.7e308)).termination == T.NON_FINITE
+    # (run on past its proof of divergence, which stops it at t = 0 by default)
+    overflow = dict(plant=ns.Plant([[1e3]], [[1.0]], [[1.0]]), initial_state=[1e300], state_bound=math.inf,
+                    pairs=ns.NeuronPair(alpha=0.5, mu=0.5, delta=1.7e308))
+    assert _sim(**overflow).termination == T.DIVERGED
+    assert _sim(**overflow, stop_diverged=False).termination == T.NON_FINITE
     # tiny and huge but harmless values run to t_final
     for kw in (dict(initial_state=[1e-300]), dict(initial_potentials=[[1e300, 1e300]]),
                dict(pairs=ns.NeuronPair(alpha=1e-300, mu=0.5, delta=0.1)),
@@ -261,7 +264,9 @@ def test_simulate_extreme_magnitudes_terminate_with_a_clear_cause():
                dict(pairs=ns.NeuronPair(alpha=0.5, mu=0.5, delta=1e300)),
                dict(plant=ns.Plant([[1e-300]], [[1.0]], [[1.0]])),
                dict(plant=ns.Plant([[1.0]], [[1.0]], [[1e-300]])), dict(t_final=1e-300)):
-        res = _sim(**kw)
+        # (kicks of 1e-300, thresholds of 1e300 or an output of 1e-300 cannot hold x' = x: such a
+        # run is provably diverging, stopped at t = 0 by default; here it runs on, as asked)
+        res = _sim(**kw, stop_diverged=False)
         assert res.termination == T.T_FINAL, kw
         assert np.all(np.isfinite(res.final_state)) and np.all(np.isfinite(res.final_potentials))
     # initial potentials of 1e300 fire at t = 0, once each

@@ -120,7 +120,9 @@ def test_ctrl_c_keeps_every_finished_row_on_disk(tmp_path):
             fired.append(done)
             os.kill(os.getpid(), signal.SIGINT)
 
-    res = sweep(PAPER, grid, out=tmp_path / "c.parquet", chunk_size=2000, progress=progress, workers=1)
+    with pytest.raises(KeyboardInterrupt) as stop:  # as simulate: raised once the finished rows are written
+        sweep(PAPER, grid, out=tmp_path / "c.parquet", chunk_size=2000, progress=progress, workers=1)
+    res = stop.value.result
     assert res.interrupted and 500 <= res.rows_written < R
     back = pd.read_parquet(tmp_path / "c.parquet")
     assert len(back) == res.rows_written and (back["termination"] == "T_FINAL").all()
@@ -134,7 +136,8 @@ def test_a_bad_row_gets_its_error_and_a_diverging_row_its_own_cause():
     df = sweep(base, [{"a": 1.0}, {"a": 1.0, "delta": 0.0}, {"a": 3.0, "x0": 50.0, "alpha": 0.01, "delta": 100.0}, {"a": 1.0, "mu": -1.0}])
     assert df["error"].isna().tolist() == [True, False, True, False]
     assert "delta for neuron 1 must be > 0" in df["error"][1] and "mu for neuron 1 must be >= 0" in df["error"][3]
-    assert df["termination"].tolist() == ["T_FINAL", "ERROR", "STATE_BOUND", "ERROR"]
+    # a = 3 against kicks of at most 0.01 / 100 per unit of |x|: proved diverging at once
+    assert df["termination"].tolist() == ["T_FINAL", "ERROR", "DIVERGED", "ERROR"]
     assert bool(df["diverged"][2]) and not bool(df["diverged"][0])
     alone = sweep(base, [{"a": 1.0}])
     assert int(alone["spikes"][0]) == int(df["spikes"][0]) and alone["x_final_0"][0] == df["x_final_0"][0]
