@@ -13,7 +13,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['BatchOutcome', 'BatchResult', 'FlowMethod', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'auto_flow', 'run', 'run_batch', 'run_sweep', 'sample_arc']
+__all__: list[str] = ['BatchOutcome', 'BatchResult', 'FlowMethod', 'Metrics', 'NeuronPair', 'PiecewiseLinear', 'RandomSignal', 'Simulator', 'System', 'Termination', 'apply_jumps', 'auto_flow', 'block_decomposition', 'run', 'run_batch', 'run_sweep', 'sample_arc']
 class NeuronPair:
     """
     A pair of leaky integrate-and-fire neurons on one output and one input of the plant.
@@ -135,6 +135,7 @@ class Termination(enum.Enum):
     """
     Why a simulation stopped.
     """
+    DIVERGED: typing.ClassVar[Termination]
     INTERRUPTED: typing.ClassVar[Termination]
     MAX_JUMPS: typing.ClassVar[Termination]
     NON_FINITE: typing.ClassVar[Termination]
@@ -159,8 +160,9 @@ class Metrics:
     Running summaries of a run, kept whatever `record` says (read-only).
     
     Also reads as a mapping of its field names (`metrics["spikes"]`, `keys()`, `dict(metrics)`).
-    The window maxima are taken at jump sides and the ends of the engine's steps with
-    t >= window_start.
+    max_abs_x_window is the sup of |x_i| of the arc over t >= window_start: jump sides, step ends
+    and each state's turning points inside the steps; max_abs_y_window is taken at jump sides and
+    step ends only.
     """
     def __contains__(self, name: str) -> bool:
         """
@@ -204,12 +206,12 @@ class Metrics:
     @property
     def max_abs_x_window(self) -> float:
         """
-        max |x_i| over t >= window_start.
+        sup |x_i| of the arc over t >= window_start (turning points included).
         """
     @property
     def max_abs_y_window(self) -> float:
         """
-        max |y_i| over t >= window_start.
+        max |y_i| over t >= window_start, at jump sides and step ends.
         """
     @property
     def min_isi(self) -> float:
@@ -238,9 +240,9 @@ class Simulator:
     The augmented state is z = [x; xi (pair-major, neuron 1 then 2); c] where c (present only
     with signals) is the time since the current signal piece began.
     """
-    def __init__(self, system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], *, t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO) -> None:
+    def __init__(self, system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], *, t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO, stop_diverged: bool = True) -> None:
         """
-        initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and flow segments; window_start begins the window of the steady-state metrics; flow chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply).
+        initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and flow segments; window_start begins the window of the steady-state metrics; flow chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply); stop_diverged stops the run with DIVERGED once its state provably outgrows what the kicks can pull back.
         """
     def advance_to(self, t: typing.SupportsFloat | typing.SupportsIndex) -> Termination:
         """
@@ -491,11 +493,28 @@ class RandomSignal:
         """
         Second seed word (0 disturbance, 1 noise).
         """
+def apply_jumps(system: System, z_before: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], pair: typing.Annotated[numpy.typing.ArrayLike, numpy.int64], neuron: typing.Annotated[numpy.typing.ArrayLike, numpy.int64]) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    The engine's jump map applied to each spike: z just after it, (N, dim), from z just before it (N, dim) and the neuron that fired (pair (N,), neuron 1 or 2 (N,)).
+    """
 def auto_flow(system: System) -> tuple[FlowMethod, str]:
     """
     The FlowMethod flow=AUTO takes for `system`, and why it declined the other one ('' if none), as a tuple (method, reason). Builds the flow (the modal basis for a large plant).
     """
-def run(system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO) -> tuple:
+def block_decomposition(A: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"], *, max_coupling: typing.SupportsFloat | typing.SupportsIndex = 10.0, max_condition: typing.SupportsFloat | typing.SupportsIndex = 10000.0, refinements: typing.SupportsInt | typing.SupportsIndex = 2) -> dict:
+    """
+    Block-diagonal decomposition A = X diag(A_1 .. A_m) X^-1 (real Schur form, reordering and
+    Sylvester splits with ||Z||_F <= max_coupling, blocks refined against exact residuals).
+    
+    Returns a dict: ``info`` ("success", "invalid input", "no convergence", "ill-conditioned",
+    "not accurate") and ``message``; ``X``, ``Xinv``; ``condition`` (||X||_1 ||X^-1||_1,
+    balanced); ``correction`` (relative last refinement step); ``residual``
+    (||A X - X D||_1 / (||A||_1 ||X||_1)); ``blocks``, slow to fast, each a dict with ``offset``,
+    ``size``, ``kind`` ("real", "complex pair", "cluster"), ``matrix``, ``eigenvalues``,
+    ``min_real``, ``max_real``, ``max_imag``, ``rate`` (largest |lambda|), ``coupling`` (||Z||_F
+    of its split) and ``projector_norm``.
+    """
+def run(system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO, stop_diverged: bool = True) -> tuple:
     """
     A whole run in one call, for short runs where crossing into Python costs as much as the run: Simulator(...).advance_to(t_final) and everything it kept, as a tuple (termination as an int code of Termination, time, state, potentials, Metrics, spikes as in Simulator.take_spikes, segments as in Simulator.take_segments or None without record, the FlowMethod the run took). Positional arguments are accepted (keyword matching costs a microsecond here). Releases the GIL; Ctrl-C stops with INTERRUPTED.
     """
