@@ -37,7 +37,7 @@ if [[ ! -x "$bin" ]] || [[ -n "$(find "${srcs[@]}" "$root"/cpp/include -newer "$
   # shellcheck disable=SC2086
   "$cxx" -std=c++17 -O1 -g -fno-omit-frame-pointer \
     -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-    -I"$root/cpp/include" $eigen_inc "${srcs[@]}" -o "$bin" -lpthread
+    -I"$root/cpp/include" $eigen_inc "${srcs[@]}" -o "$bin" -llapack -lblas -lpthread
 fi
 export ASAN_OPTIONS="${ASAN_OPTIONS:-halt_on_error=1:detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}"

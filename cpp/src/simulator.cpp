@@ -218,7 +218,10 @@ bool Simulator::fire_ready() {
       const std::size_t fi = static_cast<std::size_t>(2 * k + l);
       if (!(must_fire_[fi] || z_[i] >= p.delta[l])) continue;
       if (j_ >= opt_.max_jumps) {
+        // Stopped inside an instant: the jumps made so far still start a segment, so that
+        // sampling at the end time gives the state after them.
         term_ = Termination::MaxJumps;
+        if (fired) segment_due_ = true;
         return false;
       }
       must_fire_[fi] = 0;
@@ -245,7 +248,10 @@ bool Simulator::fire_ready() {
       metrics_.last_spike_time = t;
       fired = true;
       note_state_for_metrics();
-      if (!check_state()) return false;
+      if (!check_state()) {
+        segment_due_ = true;
+        return false;
+      }
     }
   }
   if (fired) segment_due_ = true;

@@ -192,7 +192,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (in.byte() & 1) {
     try {
       s.validate();
-      const Flow probe(s, FlowMethod::Modal);
+      (void)make_flow(s, FlowMethod::Modal);  // throws where the plant refuses the modal path
       opt.flow = FlowMethod::Modal;
     } catch (const std::invalid_argument&) {
     }

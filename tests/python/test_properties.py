@@ -323,3 +323,15 @@ def test_properties_smoke_fixed_cases(seed):
                           rng.uniform(-3, 3, n), max_jumps=150, state_bound=1e6)
         spikes += len(res.spikes)
     assert spikes > 50
+
+
+def test_a_run_stopped_by_max_jumps_inside_an_instant_samples_its_state_after_the_last_jump():
+    """Three identical pairs fire in one instant; max_jumps = 2 stops the run between the second
+    and the third spike. The sampled end state is the state after the two jumps made."""
+    pair = ns.NeuronPair(alpha=0.5, mu=0.0, delta=0.1)
+    res = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), [pair, pair, pair], 5.0, [1.0], max_jumps=2)
+    assert res.termination is ns.Termination.MAX_JUMPS and len(res.spikes) == 2
+    assert res.spikes.time[0] == res.spikes.time[1] == res.t_end
+    end = res.sample([res.t_end])
+    assert end.states[0, -1] == res.final_state[0]
+    assert end.states[0, -1] == res.spikes.state_before[0, 0] - 1.0  # both kicks of 0.5 applied
