@@ -81,7 +81,10 @@ def test_not_hurwitz_is_reported_and_diverges():
     b = bound.practical_bound(PAPER_PLANT, pair, initial_state=[1.0])
     assert not b.hurwitz and not b.covered and "not Hurwitz" in b.reason
     assert b.spectral_abscissa == pytest.approx(0.5)
-    res = ns.simulate(PAPER_PLANT, pair, t_final=60.0, initial_state=[1.0], max_jumps=20_000, state_bound=1e6)
+    # The engine proves this divergence and stops (DIVERGED); run on past the proof to see its rate.
+    assert ns.simulate(PAPER_PLANT, pair, t_final=60.0, initial_state=[1.0]).termination is ns.Termination.DIVERGED
+    res = ns.simulate(PAPER_PLANT, pair, t_final=60.0, initial_state=[1.0], max_jumps=20_000, state_bound=1e6,
+                      stop_diverged=False)
     assert res.termination in (ns.Termination.MAX_JUMPS, ns.Termination.STATE_BOUND)
     assert abs(res.final_state[0]) > 500
     # ... at the analogue loop's rate: |x| grows like e^{0.5 t} (spikes ever faster, x ever larger).
