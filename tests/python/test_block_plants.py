@@ -165,7 +165,7 @@ def test_the_flows_taken():
     assert all(flows[f"double_integrator_{p}"] == "taylor" for p in ("1e3", "1e4", "1e6"))
     assert flows["near_defective_3e-4_modal"] == flows["near_defective_5e-4_modal"] == "modal"
     assert flows["spring_chain_1e6"] == "modal"
-    with pytest.raises(ValueError, match="diagonalisable"):
+    with pytest.raises(ValueError, match="defective"):
         ns.simulate(double_integrator(1e3), PAIR, 1.0, [1.0, 0.0, 0.0], flow="modal")
 
 

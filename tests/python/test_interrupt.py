@@ -84,7 +84,9 @@ def test_ctrl_c_stops_a_script_with_keyboard_interrupt(mode):
     assert "finished 0" not in lines and "run 1" not in lines, lines
     r = json.loads(lines[-1])
     assert r["i"] == 0 and r["caught"] and r["termination"] == "INTERRUPTED"
-    assert 0 < r["spikes"] and r["t_end"] < 1e-3 * 1e9
+    # a tenth of the 1e9 s horizon is minutes of spiking even on a fast machine; the signal came
+    # after about a second (the fraction reached in that second depends on the machine)
+    assert 0 < r["spikes"] and r["t_end"] < 0.1 * 1e9
     if mode == "recorded":  # the partial result is whole: every spike up to the stop
         assert r["recorded"] == r["spikes"]
 
@@ -93,7 +95,7 @@ def test_ctrl_c_makes_the_incremental_simulator_return_interrupted():
     rc, so, se = _interrupt([PY, "-c", LOOP, "simulator"], ready=_first_line)
     assert rc == 0, se[-2000:]  # advance_to returned: the script went on and ended normally
     r = json.loads(so.strip().splitlines()[-1])
-    assert r["termination"] == "INTERRUPTED" and 0 < r["jumps"] and r["t"] < 1e-3 * 1e9
+    assert r["termination"] == "INTERRUPTED" and 0 < r["jumps"] and r["t"] < 0.1 * 1e9
 
 
 SWEEP = r'''
@@ -123,7 +125,7 @@ def test_ctrl_c_stops_a_sweep_with_keyboard_interrupt_and_keeps_its_table(worker
     assert "finished" not in lines
     r = json.loads(lines[-1])
     assert r["interrupted"] and r["rows"] == 4 and r["terminations"] == ["INTERRUPTED"]
-    assert r["t_end"] < 1e-3 * 1e9
+    assert r["t_end"] < 0.1 * 1e9  # far from the end, as above
 
 
 # A plant with a fast, defective (so Taylor-path) block beside the paper's x' = x: steps of

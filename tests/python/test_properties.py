@@ -122,9 +122,11 @@ def closed_loops(max_states=4, with_high_potentials=True):
 
 
 def simulate(case, max_jumps=150, chunks=1):
+    # The properties are of the arc itself, so a loop that provably diverges is run on
+    # (stop_diverged=False) instead of stopping at once; the divergence stop has its own tests.
     return ns.simulate(case["plant"], case["pairs"], case["t_final"], case["x0"],
                        initial_potentials=case["xi0"], max_jumps=max_jumps, state_bound=1e6,
-                       chunks=chunks)
+                       chunks=chunks, stop_diverged=False)
 
 
 def _deltas(res):
