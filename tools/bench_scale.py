@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How neurospike's cost grows with the state dimension and with stiffness (issue 14).
+"""How neurospike's cost grows with the state dimension and with stiffness.
 
 For the plants of ``tools/plants.py`` (the gallery, random stable plants of dimension
 n = 2 .. 256, random stiff plants with eigenvalue spreads 1e2 .. 1e6, and the published

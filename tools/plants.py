@@ -1,8 +1,8 @@
-"""A gallery of realistic plants for benchmarks and examples (issue 14).
+"""A gallery of realistic plants for benchmarks and examples.
 
 Each function returns ``(plant, pairs, x0, t_final)``: an ``ns.Plant``, a list of
 ``ns.NeuronPair``, the initial state and a horizon over which the closed loop fires some
-60 spikes (the issue's setting: one pair, collocated output ``C = B^T`` where that is
+60 spikes (the benchmarks' setting: one pair, collocated output ``C = B^T`` where that is
 physical, alpha 0.2, mu 0.5, delta 0.05 unless the plant's units ask for others).
 
 ``GALLERY`` maps a short key to a zero-argument builder, for the benchmarks.
@@ -90,7 +90,7 @@ def _orthogonal(n: int, rng: np.random.Generator) -> np.ndarray:
 
 def stiff(spread: float = 1e4, n: int = 4, seed: int = 1):
     """Random plant with one slow unstable mode (+1) and stable modes -1 .. -spread (log-spaced),
-    in random orthogonal coordinates; one pair with a collocated output. The issue's table."""
+    in random orthogonal coordinates; one pair with a collocated output: the stiffness rows of the cost table."""
     rng = np.random.default_rng(seed)
     lam = np.concatenate([[1.0], -np.logspace(0.0, np.log10(spread), n - 1)])
     Q = _orthogonal(n, rng)

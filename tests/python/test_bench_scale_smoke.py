@@ -1,4 +1,4 @@
-"""Smoke test of the scale benchmark (tools/bench_scale.py, issue 14).
+"""Smoke test of the scale benchmark (tools/bench_scale.py).
 
 Runs its ``--quick`` mode: every plant of the gallery builds and runs, neurospike matches the
 mpmath reference to 1e-12 where that is compared, the scipy peer runs. No timing is asserted.

@@ -65,7 +65,7 @@ def test_stiff_plants_match_the_modal_oracle(spread):
     plant = stiff(spread)
     assert ns.Simulator(plant, PAIR, 3.0, 2.0 * np.ones(4)).flow == "modal"
     res, ref = first_spikes(plant, [PAIR], 2.0 * np.ones(4), 3.0, 20, modal_reference_spikes)
-    # 1e-12 of the time scale is the bar; cond(V) = 3.3 here, and the errors are ulps.
+    # 1e-12 of the time scale is the exactness bar; cond(V) = 3.3 here, and the errors are ulps.
     assert_same_spikes(res, ref, 1e-14)
 
 
