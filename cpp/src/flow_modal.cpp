@@ -10,28 +10,7 @@
 
 namespace neurospike {
 
-namespace {
-
 using namespace flow_rules;
-// A fast mode's term smaller than this fraction of the magnitudes its event function is
-// formed from is not searched but added to the function's enclosure: it is far below the
-// function's own rounding (kSignificance), and it spares the search an exponential per test.
-constexpr double kFold = 0x1p-60;
-// |Re| + |Im|: an upper bound of |u| without a square root.
-inline double mag(std::complex<double> u) { return std::abs(u.real()) + std::abs(u.imag()); }
-
-// The term Re(K e^{lambda h tau}) as e^{r tau} (a cos(w tau) + b sin(w tau)), w >= 0.
-inline ExpTerm term(std::complex<double> K, std::complex<double> lambda, double h) {
-  ExpTerm t{lambda.real() * h, lambda.imag() * h, K.real(), -K.imag()};
-  if (t.w < 0.0) {
-    t.w = -t.w;
-    t.b = -t.b;
-  }
-  if (t.w == 0.0) t.b = 0.0;
-  return t;
-}
-
-}  // namespace
 
 std::unique_ptr<Flow> ModalFlow::make(const System& system, Refusal& why) {
   std::shared_ptr<const ModalBasis> basis = system.modal_cache->get(system.A, &why);

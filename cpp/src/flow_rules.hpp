@@ -1,11 +1,13 @@
 // The thresholds of the flow's expansions and the sums they share, one definition for every
-// flow method (flow.cpp, flow_taylor.cpp, flow_modal.cpp). Private to the flow's files.
+// flow method (flow.cpp, flow_taylor.cpp, flow_modal.cpp, flow_block.cpp). Private to the flow's files.
 #pragma once
 
 #include "neurospike/roots.hpp"
 
 #include <Eigen/Core>
 
+#include <cmath>
+#include <complex>
 #include <limits>
 
 namespace neurospike {
@@ -51,6 +53,25 @@ inline double dot(const double* a, const double* x, Eigen::Index n) {
     for (Eigen::Index j = 0; j < n; ++j) s += a[j] * x[j];
     return s;
   }
+}
+
+// The closed-form fast modes of the modal and block flows (flow_modal.cpp, flow_block.cpp):
+// a fast mode's term smaller than this fraction of the magnitudes its event function is
+// formed from is not searched but added to the function's enclosure: it is far below the
+// function's own rounding (kSignificance), and it spares the search an exponential per test.
+constexpr double kFold = 0x1p-60;
+// |Re| + |Im|: an upper bound of |u| without a square root.
+inline double mag(std::complex<double> u) { return std::abs(u.real()) + std::abs(u.imag()); }
+
+// The term Re(K e^{lambda h tau}) as e^{r tau} (a cos(w tau) + b sin(w tau)), w >= 0.
+inline ExpTerm term(std::complex<double> K, std::complex<double> lambda, double h) {
+  ExpTerm t{lambda.real() * h, lambda.imag() * h, K.real(), -K.imag()};
+  if (t.w < 0.0) {
+    t.w = -t.w;
+    t.b = -t.b;
+  }
+  if (t.w == 0.0) t.b = 0.0;
+  return t;
 }
 
 }  // namespace flow_rules
