@@ -27,6 +27,7 @@ add_library(neurospike_core STATIC
   cpp/src/flow.cpp
   cpp/src/flow_taylor.cpp
   cpp/src/flow_modal.cpp
+  cpp/src/flow_block.cpp
   cpp/src/modal.cpp
   cpp/src/monitor.cpp
   cpp/src/blocks.cpp
@@ -78,6 +79,7 @@ elseif(NEUROSPIKE_BUILD_TESTS)
     tests/cpp/test_batch.cpp
     tests/cpp/test_modal.cpp
     tests/cpp/test_blocks.cpp
+    tests/cpp/test_block_flow.cpp
   )
   target_link_libraries(neurospike_tests PRIVATE neurospike_core GTest::gtest GTest::gtest_main)
   target_compile_options(neurospike_tests PRIVATE -Wall -Wextra $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)

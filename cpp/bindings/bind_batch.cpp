@@ -339,7 +339,7 @@ void bind_outcome(py::module_& m) {
       .def_property_readonly(
           "steps", [](const BatchOutcome& o) { return static_cast<std::int64_t>(o.steps); }, "Flow steps taken.")
       .def_readonly("flow", &BatchOutcome::flow,
-                    "The flow method the run took (TAYLOR or MODAL; AUTO for a run that could not be made).")
+                    "The flow method the run took (TAYLOR, MODAL or BLOCK; AUTO for a run that could not be made).")
       .def_readonly("final_state", &BatchOutcome::final_state, "State x at t_end (n,).")
       .def_property_readonly("error", &error_or_none, "None, or why the run could not be made.")
       .def_property_readonly(

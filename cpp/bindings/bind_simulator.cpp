@@ -285,7 +285,7 @@ void bind_simulator(py::module_& m) {
   {
     // The methods from the engine's METHODS table, so that a new method needs no binding.
     py::native_enum<FlowMethod> e(m, "FlowMethod", "enum.Enum", "How the flow between events is computed.");
-    e.value("AUTO", FlowMethod::Auto, "MODAL where it is exact and pays, else TAYLOR");
+    e.value("AUTO", FlowMethod::Auto, "MODAL where it is exact and pays, BLOCK where MODAL is not exact and BLOCK pays, else TAYLOR");
     for (const FlowMethodInfo& info : flow_methods()) {
       std::string name = info.name;
       for (char& c : name) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
@@ -317,7 +317,7 @@ with signals) is the time since the current signal piece began.
            "initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; "
            "state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and "
            "flow segments; window_start begins the window of the steady-state metrics; flow "
-           "chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply); "
+           "chooses how flows are computed (FlowMethod; ValueError if MODAL or BLOCK does not apply); "
            "stop_diverged stops the run with DIVERGED once its state provably outgrows what the "
            "kicks can pull back.")
       .def(
@@ -334,11 +334,11 @@ with signals) is the time since the current signal piece began.
       .def_property_readonly("time", &Simulator::time, "Time reached.")
       .def_property_readonly(
           "flow", [](const Simulator& s) { return s.flow().method(); },
-          "The flow method this run takes (MODAL or TAYLOR; AUTO resolved).")
+          "The flow method this run takes (TAYLOR, MODAL or BLOCK; AUTO resolved).")
       .def_property_readonly(
           "flow_declined", [](const Simulator& s) { return refusal_text(s.flow_declined()); },
           "With flow=AUTO, why the other method was not taken (e.g. 'defective: ...'); '' when "
-          "forced or when MODAL was taken.")
+          "forced or when MODAL was taken (with BLOCK taken, why MODAL was not).")
       .def_property_readonly(
           "jumps", [](const Simulator& s) { return static_cast<std::int64_t>(s.jumps()); }, "Jumps so far.")
       .def_property_readonly(

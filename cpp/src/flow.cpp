@@ -1,6 +1,7 @@
 // The flow interface: what every method shares, the METHODS table and the Auto policy.
 #include "neurospike/flow.hpp"
 
+#include "flow_block.hpp"
 #include "flow_modal.hpp"
 #include "flow_rules.hpp"
 #include "flow_taylor.hpp"
@@ -18,6 +19,7 @@ const char* to_string(FlowMethod m) {
     case FlowMethod::Auto: return "auto";
     case FlowMethod::Taylor: return "taylor";
     case FlowMethod::Modal: return "modal";
+    case FlowMethod::Block: return "block";
   }
   return "unknown";
 }
@@ -30,6 +32,7 @@ const char* to_string(RefusalReason r) {
     case RefusalReason::DecompositionFailed: return "decomposition failed";
     case RefusalReason::NoFastModes: return "no fast modes";
     case RefusalReason::TooSmall: return "too small";
+    case RefusalReason::FastCluster: return "fast cluster";
   }
   return "unknown";
 }
@@ -157,6 +160,10 @@ const std::vector<FlowMethodInfo>& flow_methods() {
        "modal coordinates, every mode in closed form; steps set by the slow modes and the leaks "
        "(needs a well-conditioned eigenvector basis)",
        &ModalFlow::make},
+      {FlowMethod::Block, "block",
+       "block coordinates (Jordan blocks and clusters kept whole), slow blocks as Taylor series of their "
+       "own matrices, fast real and complex modes in closed form (needs a well-conditioned block basis)",
+       &BlockFlow::make},
   };
   return table;
 }
@@ -181,13 +188,30 @@ std::string refusal_message(FlowMethod m, const Refusal& why) {
   return s.str();
 }
 
-// The Auto policy: the modal flow where it is exact and pays, else the Taylor flow.
+// Above this cond(V) the modal flow's spike times drift from the exact ones by about the bar
+// of 1e-12 of the horizon: on the near-defective pairs -1, -1 - sep of
+// tests/python/test_block_plants.py (horizon 6) they are off by 4.4e-12 at cond(V) = 1e3,
+// 3.6e-12 at 2e3, 2.7e-11 at 4e3, against 1e-14 on the block path (its basis conditioned near
+// 1). Auto takes the block flow there when its basis is kBlockGain times better conditioned
+// (random plants, whose blocks are about as ill-conditioned as their modes, keep the modal
+// flow) and it pays.
+constexpr double kModalExactCondition = 1e3;
+constexpr double kBlockGain = 10.0;
+
+// The Auto policy: the modal flow where it is exact and pays; the block flow where the modal
+// one refuses the plant or is exact to cond(V) ulps only, and the block flow pays; else the
+// Taylor flow.
 std::unique_ptr<Flow> choose_flow(const System& system, Refusal* declined) {
   Refusal note;
   auto taylor = std::make_unique<TaylorFlow>(system);
   const Eigen::Index n = system.nstates();
   double mu_max = 0.0;
   for (const NeuronPair& p : system.pairs) mu_max = std::max({mu_max, p.mu[0], p.mu[1]});
+  // The closed-form methods pay from kModalDimension states, or with fast modes that make the
+  // steps at least 4x longer.
+  auto pays = [&](const Flow& f, bool fast) {
+    return n >= kModalDimension || (fast && f.max_step() >= 4.0 * taylor->max_step());
+  };
   // Small plants gain only from fast modes that lengthen the step 4x: that needs the leaks
   // below a quarter of the Taylor rate and |lambda| >= kFastGap mu_max somewhere (|lambda| <= ||A||).
   // Cheap necessary conditions, so that the small plants of a sweep skip the decomposition.
@@ -197,6 +221,34 @@ std::unique_ptr<Flow> choose_flow(const System& system, Refusal* declined) {
   } else {
     Refusal why;
     std::unique_ptr<Flow> modal = ModalFlow::make(system, why);
+    const double cond = modal ? static_cast<const ModalFlow&>(*modal).basis().condition : 0.0;
+    // The block flow where the modal one is not exact, or exact to cond(V) ulps only.
+    if (modal ? cond > kModalExactCondition : why.inexact()) {
+      Refusal block_why;
+      std::unique_ptr<Flow> block = BlockFlow::make(system, block_why);
+      if (block) {
+        const BlockFlow& b = static_cast<const BlockFlow&>(*block);
+        if ((!modal || kBlockGain * b.condition() <= cond) && pays(*block, b.has_fast_modes())) {
+          if (declined) {
+            *declined = why;
+            if (modal) {
+              std::ostringstream s;
+              s << "cond(V) = " << cond << " > " << kModalExactCondition
+                << ": the modal flow would be exact to about cond(V) ulps only (the block basis: " << b.condition() << ")";
+              *declined = {RefusalReason::IllConditioned, s.str()};
+            }
+          }
+          return block;
+        }
+        block_why = b.fast_cluster() ? Refusal{RefusalReason::FastCluster, "a fast cluster of eigenvalues sets its step"}
+                    : b.has_fast_modes() ? Refusal{RefusalReason::TooSmall, "its fast modes lengthen the step less than 4x"}
+                                         : Refusal{RefusalReason::NoFastModes, "no block is fast against the loop's other rates"};
+      }
+      if (!modal) {
+        why.detail += std::string("; the block flow: ") + to_string(block_why.reason) +
+                      (block_why.detail.empty() ? "" : " (" + block_why.detail + ")");
+      }
+    }
     if (!modal) {
       note = why;
     } else {
@@ -204,7 +256,7 @@ std::unique_ptr<Flow> choose_flow(const System& system, Refusal* declined) {
       // below kModalDimension states and without fast modes that lengthen the step 4x, the
       // modal flow gains 2x at most, and the Taylor flow is kept.
       const bool fast = static_cast<const ModalFlow&>(*modal).has_fast_modes();
-      if (n >= kModalDimension || (fast && modal->max_step() >= 4.0 * taylor->max_step())) {
+      if (pays(*modal, fast)) {
         if (declined) *declined = Refusal{};
         return modal;
       }

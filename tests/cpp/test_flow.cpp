@@ -304,7 +304,7 @@ TEST(Flow, EveryMethodOfTheTableMakesItsFlow) {
   p.mu[0] = p.mu[1] = 0.5;
   p.delta[0] = p.delta[1] = 0.05;
   s.pairs = {p};
-  ASSERT_EQ(flow_methods().size(), 2u);
+  ASSERT_EQ(flow_methods().size(), 3u);
   int expected = 1;
   for (const FlowMethodInfo& info : flow_methods()) {
     EXPECT_EQ(static_cast<int>(info.method), expected++);

@@ -27,10 +27,13 @@ namespace neurospike {
 // of the modes slower than 1/h plus the fast modes' decaying exponentials, so that the step
 // is set by the slow modes and the leaks alone, and a step costs O(modes) per event function
 // instead of O(n^2) per order; a disturbance forces the modes (the fast ones through their
-// particular solution). Auto: see make_flow.
-enum class FlowMethod : int { Auto = 0, Taylor = 1, Modal = 2 };
+// particular solution). Block: in the block coordinates of blocks.hpp (Jordan blocks and
+// clusters of close eigenvalues kept whole, so no eigenvector basis is needed): slow blocks as
+// Taylor series of their own matrices, fast real and complex modes as the modal flow has them;
+// exact on every plant with a well-conditioned block basis. Auto: see make_flow.
+enum class FlowMethod : int { Auto = 0, Taylor = 1, Modal = 2, Block = 3 };
 
-// "auto", "taylor", "modal".
+// "auto", "taylor", "modal", "block".
 const char* to_string(FlowMethod m);
 
 // Layout of the augmented state z used by the engine:
@@ -221,7 +224,9 @@ const std::vector<FlowMethodInfo>& flow_methods();
 
 // The flow of `system` by `method`; Auto picks the method (the one place that policy lives):
 // Modal where it is exact (a basis conditioned better than kMaxModalCondition) and pays
-// (n >= 32, or fast modes that make the steps at least 4x longer), else Taylor. For Auto,
+// (n >= 32, or fast modes that make the steps at least 4x longer); Block where Modal refuses
+// the plant (a Jordan block, an ill-conditioned basis) or its basis is conditioned worse than
+// kModalExactCondition, with the same rule of pay; else Taylor. For Auto,
 // `declined` (if given) gets why the other methods were not taken. A forced method that
 // refuses the plant throws std::invalid_argument with its reason.
 std::unique_ptr<Flow> make_flow(const System& system, FlowMethod method = FlowMethod::Auto,

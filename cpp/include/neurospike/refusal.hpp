@@ -14,6 +14,7 @@ enum class RefusalReason : int {
   // The method would be exact but is not worth it (only Auto declines for these):
   NoFastModes = 4,  // no modes fast enough to lengthen the step
   TooSmall = 5,     // the plant is too small for the method's set-up to pay
+  FastCluster = 6,  // a cluster of fast eigenvalues (a repeated pole far out) sets the step
 };
 
 // A method's refusal: the reason and the figures behind it (e.g. the condition number).

@@ -1,0 +1,101 @@
+// The block flow: the plant's decoupled blocks, each on its own (FlowMethod::Block). Private
+// to the engine (flow_block.cpp and the METHODS table in flow.cpp).
+#pragma once
+
+#include "neurospike/blocks.hpp"
+#include "neurospike/flow.hpp"
+
+#include <complex>
+#include <limits>
+#include <memory>
+#include <vector>
+
+namespace neurospike {
+
+// In the block coordinates f = X^-1 x of block_decomposition (blocks.hpp) every block moves on
+// its own, f_b' = A_b f_b (+ its share of E v): a Jordan block or a cluster of close
+// eigenvalues needs no eigenvector basis, so every plant whose blocks are well conditioned is
+// exact here. A block slow against the step is a Taylor series of its own small matrix
+// (O(sum size_b^2) per order instead of O(n^2)); a fast block of one real eigenvalue or one
+// complex pair is a mode in closed form, carried by its decaying exponential exactly as the
+// modal flow carries it (flow_modal.hpp), so that the step is set by the slow blocks and the
+// leaks. A fast cluster (a repeated pole far out, say) is kept in the series: exact, but its
+// rate then sets the step (fast_cluster() says so; Auto keeps the Taylor flow for it). Runs in
+// the caller's coordinates (the balancing is inside X), so nothing is scaled.
+class BlockFlow final : public Flow {
+ public:
+  // The block flow of `system`, or null with the reason in `why` when the decomposition is
+  // ill-conditioned or failed.
+  static std::unique_ptr<Flow> make(const System& system, Refusal& why);
+  BlockFlow(const System& system, BlockDecomposition blocks);
+
+  // True when some block is carried by its exponential (fast against the loop's leaks).
+  bool has_fast_modes() const { return !modes_.empty(); }
+  // True when a cluster fast against the rest of the loop is kept in the series and sets the
+  // step (its closed form, polynomial times exponential, is not implemented).
+  bool fast_cluster() const { return fast_cluster_; }
+  // ||X||_1 ||X^-1||_1 of the blocks' basis (the fast pairs' rotations included).
+  double condition() const { return condition_; }
+
+  void expand_outputs(const double* z, double h, bool continued) override;
+  void evaluate(double tau, double* z) const override;
+  void advance(double tau, double* z) override;
+  void jump(double* z, int input, double kick) override;
+
+ private:
+  void set_piece_impl(double t) override;
+  void expand_potentials_impl(const std::int8_t* sign) override;
+  bool refine_further() override;
+
+  // A block of the decomposition as the flow runs it: rows [offset, offset + size) of f, its
+  // matrix (row-major, at mat in mats_), ||A_b||_inf, and the mode carrying it when it is fast.
+  struct Part {
+    Eigen::Index offset = 0, size = 0;
+    std::size_t mat = 0;
+    double norm = 0.0;
+    int mode = -1;
+  };
+  // A fast block as a mode: phi = f[col] (+ i f[col + 1] for a pair), phi' = lambda phi.
+  struct FastMode {
+    std::complex<double> lambda;
+    Eigen::Index col = 0;
+    bool pair = false;
+    double norm = 0.0;  // ||A_b||_inf of its block: in the series when h norm <= 1
+  };
+  std::vector<Part> parts_;
+  std::vector<double> mats_;
+  std::vector<FastMode> modes_;
+  bool fast_cluster_ = false;
+  double condition_ = 0.0;
+  double max_norm_ = 0.0;  // the largest ||A_b||_inf: below 1 / max_norm_ every block is in the series
+  Eigen::MatrixXd X_, Xinv_;
+  Eigen::MatrixXd Cf_, Cf_abs_;  // watched rows of C X and their magnitudes (nw x n)
+  Eigen::MatrixXd XinvB_, XinvE_;
+  Eigen::MatrixXcd Cm_;  // nw x modes: the fast modes' share of y_w is Re(Cm(w, j) phi_j)
+  Eigen::MatrixXcd Gq_;  // potentials x modes: Cm(src, j) / (lambda_j + mu_q)
+  double h_ = 0.0;
+  int order_x_ = 0;
+  std::vector<double> delta_, drive_;
+  // The step's series of f (n x (kMaxOrder + 1), zero on the rows of this step's exponential
+  // modes), and componentwise bounds of the magnitudes summed into each coefficient.
+  Eigen::MatrixXd G_, U_;
+  Eigen::VectorXd f0_, f_end_;       // f at the start of the step, and where advance ended it
+  mutable Eigen::VectorXd f_eval_;   // f where evaluate was last called
+  mutable std::vector<std::complex<double>> phi_eval_;
+  std::vector<char> exp_;            // per mode: carried by its exponential on this step
+  std::vector<char> exp_part_;       // per part: the same, for its block
+  // Signals: E v0, E v1 in block coordinates on the current piece, and per fast mode at the
+  // step's start: beta = b0 + b1 c0, the particular solution P0 + P1 t of an exponential mode
+  // and its free part hom = phi - P0 (phi without signals).
+  Eigen::VectorXd e0_, e1_, v0_, v1_;
+  bool forced_ = false;
+  double c0_ = 0.0;
+  std::vector<std::complex<double>> hom_, P0_, P1_;
+  std::vector<double> sig1_, sig1mag_, out_fold_, pot_fold_, ytail_;
+  Eigen::MatrixXd Ymag_;  // (kMaxOrder + 1) x nw: magnitudes summed into each output coefficient
+  void blocks_order(int m);  // f's coefficient m and the outputs' from it
+  void potentials_order(int m);
+  void finish_block(int p);
+};
+
+}  // namespace neurospike

@@ -1,0 +1,285 @@
+// The block path: its flow against the matrix exponential on a Jordan block behind fast real
+// and complex poles, its runs against the Taylor path on defective, clustered and forced
+// plants, chunked runs, and where Auto takes it.
+#include "neurospike/simulator.hpp"
+
+#include <gtest/gtest.h>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+using namespace neurospike;
+
+namespace {
+
+NeuronPair pair(double alpha, double mu, double delta, int output = 0, int input = 0) {
+  NeuronPair p;
+  p.alpha[0] = p.alpha[1] = alpha;
+  p.mu[0] = p.mu[1] = mu;
+  p.delta[0] = p.delta[1] = delta;
+  p.output = output;
+  p.input = input;
+  return p;
+}
+
+Options opts(double t_final, FlowMethod flow, int max_jumps = 1000000) {
+  Options o;
+  o.t_final = t_final;
+  o.flow = flow;
+  o.max_jumps = max_jumps;
+  return o;
+}
+
+// Position, velocity and an actuator state behind the pole -pole: a Jordan block at 0.
+System double_integrator(double pole) {
+  System s;
+  s.A = (Eigen::MatrixXd(3, 3) << 0, 1, 0, 0, 0, 1, 0, 0, -pole).finished();
+  s.B = (Eigen::MatrixXd(3, 1) << 0, 0, pole).finished();
+  s.C = (Eigen::MatrixXd(1, 3) << 1, 1, 0).finished();
+  s.pairs = {pair(0.1, 0.5, 0.005)};
+  return s;
+}
+
+// T in random orthogonal coordinates, B random unit, C = B^T.
+System rotated(const Eigen::MatrixXd& T, std::mt19937& rng, double mu) {
+  const Eigen::Index n = T.rows();
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd R(n, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) R(i, j) = g(rng);
+  const Eigen::MatrixXd Q = Eigen::HouseholderQR<Eigen::MatrixXd>(R).householderQ();
+  System s;
+  s.A = Q * T * Q.transpose();
+  s.B.resize(n, 1);
+  for (Eigen::Index i = 0; i < n; ++i) s.B(i, 0) = g(rng);
+  s.B /= s.B.norm();
+  s.C = s.B.transpose();
+  s.pairs = {pair(0.2, mu, 0.05)};
+  return s;
+}
+
+// A random plant outside the modal path: a Jordan block of size 2 or 3 (or two eigenvalues
+// 1e-5 apart, coupled) at a slow eigenvalue, an optional slow complex pair, and fast real
+// poles up to 1e4 (so that the Taylor path can still be run to compare).
+System defective_plant(std::mt19937& rng, double mu) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const int jordan = 2 + static_cast<int>(u(rng) * 2);
+  const bool pair_too = u(rng) < 0.5;
+  const int fast = 1 + static_cast<int>(u(rng) * 2);
+  const int n = jordan + (pair_too ? 2 : 0) + fast;
+  Eigen::MatrixXd T = Eigen::MatrixXd::Zero(n, n);
+  const double lam = u(rng) < 0.5 ? 0.0 : -0.5 * u(rng);
+  const bool cluster = u(rng) < 0.3;
+  for (int i = 0; i < jordan; ++i) {
+    T(i, i) = lam - (cluster ? 1e-5 * i : 0.0);
+    if (i + 1 < jordan) T(i, i + 1) = 0.5 + u(rng);
+  }
+  int k = jordan;
+  if (pair_too) {
+    const double a = -0.2 * u(rng), b = 0.5 + 2.0 * u(rng);
+    T(k, k) = T(k + 1, k + 1) = a;
+    T(k, k + 1) = b;
+    T(k + 1, k) = -b;
+    k += 2;
+  }
+  for (int i = 0; i < fast; ++i, ++k) T(k, k) = -std::pow(10.0, 2.0 + 2.0 * u(rng));
+  // Couplings from the slow part to the fast poles (upper triangle: same eigenvalues).
+  for (int i = 0; i < jordan; ++i)
+    for (int j = jordan; j < n; ++j) T(i, j) = u(rng) - 0.5;
+  return rotated(T, rng, mu);
+}
+
+// Runs s from x0 on the block and Taylor paths to t = 1 (at most 60 spikes) and compares their
+// first 20 spikes (pair, neuron, time to 1e-11); returns how many were compared.
+std::size_t expect_same_first_spikes(const System& s, const Eigen::VectorXd& x0, int trial) {
+  const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(s.npairs(), 2);
+  Simulator a(s, x0, xi0, opts(1.0, FlowMethod::Taylor, 60));
+  Simulator b(s, x0, xi0, opts(1.0, FlowMethod::Block, 60));
+  a.advance_to(1.0);
+  b.advance_to(1.0);
+  EXPECT_TRUE(b.flow().method() == FlowMethod::Block);
+  const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
+  EXPECT_GE(b.spikes().size(), N) << trial;
+  for (std::size_t i = 0; i < std::min(N, b.spikes().size()); ++i) {
+    EXPECT_EQ(a.spikes().pair[i], b.spikes().pair[i]) << trial << " " << i;
+    EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
+    EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
+  }
+  EXPECT_EQ(a.termination(), b.termination()) << trial;
+  EXPECT_EQ(a.spikes().size(), b.spikes().size()) << trial;
+  if (a.termination() == Termination::TFinal) {
+    EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + a.state().cwiseAbs().maxCoeff())) << trial;
+  }
+  return N;
+}
+
+PiecewiseLinear random_signal(std::mt19937& rng, int channels, int pieces, double t_final, double scale) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  PiecewiseLinear p;
+  p.times.resize(pieces + 1);
+  p.values.resize(pieces + 1, channels);
+  for (int k = 0; k <= pieces; ++k) {
+    p.times[k] = t_final * k / pieces;
+    for (int c = 0; c < channels; ++c) p.values(k, c) = scale * u(rng);
+  }
+  p.zero_after = (rng() & 1) != 0;
+  return p;
+}
+
+}  // namespace
+
+TEST(BlockFlow, ClosedFormMatchesTheMatrixExponential) {
+  // A double integrator behind the pole -2e4, beside a fast damped pair -3e4 +- 5e4 i and a
+  // slow real mode: the Jordan block in the series, the fast modes as exponentials.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(6, 6);
+  A(0, 1) = 1.0;
+  A(1, 2) = 1.0;
+  A(2, 2) = -2e4;
+  A(3, 3) = A(4, 4) = -3e4;
+  A(3, 4) = 5e4;
+  A(4, 3) = -5e4;
+  A(5, 5) = -0.7;
+  A(0, 5) = 0.3;
+  A(5, 3) = 2.0;
+  System s;
+  s.A = A;
+  s.B = Eigen::MatrixXd::Ones(6, 1);
+  s.C = Eigen::MatrixXd::Ones(1, 6);
+  s.pairs = {pair(0.1, 0.5, 1e9)};
+  const auto f_owner = make_flow(s, FlowMethod::Block);
+  Flow& f = *f_owner;
+  ASSERT_TRUE(f.method() == FlowMethod::Block);
+  std::vector<double> z = {0.3, -1.2, 0.8, 2.0, -1.0, 0.5, 0.0, 0.0};
+  Eigen::Matrix<double, 6, 1> x0;
+  for (int i = 0; i < 6; ++i) x0[i] = z[static_cast<std::size_t>(i)];
+  // The step follows the slow blocks and the leaks, not the poles at 1e4.
+  EXPECT_GT(f.max_step(), 0.1);
+  const double h = 0.7 * f.max_step();
+  f.expand_outputs(z.data(), h, false);
+  ASSERT_FALSE(f.shorter_step() < h);
+  f.expand_potentials(f.signs());
+  ASSERT_TRUE(f.refine());
+  int terms = 0;
+  double bound = 0.0;
+  f.output_terms(0, terms, bound);
+  EXPECT_EQ(terms, 2);  // the fast real mode and the fast pair
+  for (double tau : {0.0, 1e-6, 1e-3, 0.25, 1.0}) {
+    std::vector<double> out(z.size());
+    f.evaluate(tau, out.data());
+    using M6 = Eigen::Matrix<long double, 6, 6>;
+    const Eigen::Matrix<long double, 6, 1> exact =
+        (M6(A.cast<long double>()) * static_cast<long double>(h * tau)).exp() * x0.cast<long double>();
+    for (int i = 0; i < 6; ++i)
+      EXPECT_NEAR(out[static_cast<std::size_t>(i)], static_cast<double>(exact[i]), 1e-15 * x0.cwiseAbs().sum())
+          << tau << " " << i;
+  }
+}
+
+TEST(BlockFlow, DoubleIntegratorBehindAFastPoleCostsAFewStepsPerSpike) {
+  for (double pole : {1e3, 1e6, 1e9}) {
+    const System s = double_integrator(pole);
+    Simulator sim(s, (Eigen::VectorXd(3) << 1.0, 0.0, 0.0).finished(), Eigen::MatrixXd::Zero(1, 2),
+                  opts(1.0, FlowMethod::Auto));
+    ASSERT_TRUE(sim.flow().method() == FlowMethod::Block) << pole;
+    // Why not the modal flow: defective, or eigenvectors too close to parallel.
+    EXPECT_TRUE(sim.flow_declined().inexact()) << pole << " " << sim.flow_declined().detail;
+    sim.advance_to(1.0);
+    ASSERT_GE(sim.spikes().size(), 6u) << pole;
+    EXPECT_LE(sim.steps(), static_cast<long long>(4 * sim.spikes().size())) << pole;
+  }
+}
+
+TEST(BlockFlow, DefectivePlantsSpikeAsOnTheTaylorPath) {
+  // Two different computations of the same arcs: Jordan blocks and clusters, slow pairs and
+  // fast poles in random coordinates, one or two pairs; the same first 20 spikes.
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 150; ++trial) {
+    System s = defective_plant(rng, 0.2 + u(rng));
+    s.pairs[0].delta[0] = 0.02 + 0.1 * u(rng);
+    s.pairs[0].delta[1] = 0.02 + 0.1 * u(rng);
+    if (u(rng) < 0.3) s.pairs.push_back(s.pairs[0]);  // a twin pair: simultaneous spikes
+    const Eigen::Index n = s.nstates();
+    Eigen::VectorXd x0(n);
+    for (Eigen::Index i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
+  }
+  EXPECT_GT(compared, 800);
+}
+
+TEST(BlockFlow, ForcedDefectivePlantsSpikeAsOnTheTaylorPath) {
+  // Disturbance (through B and a second direction) and measurement noise, piecewise linear:
+  // the blocks' forced series and the fast modes' particular solutions.
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 90; ++trial) {
+    System s = defective_plant(rng, 0.2 + u(rng));
+    const Eigen::Index n = s.nstates();
+    const int kind = trial % 3;  // disturbance, noise, both
+    if (kind != 1) {
+      s.E.resize(n, 2);
+      s.E.col(0) = s.B.col(0);
+      for (Eigen::Index i = 0; i < n; ++i) s.E(i, 1) = u(rng) - 0.5;
+      s.disturbance = random_signal(rng, 2, 1 + static_cast<int>(u(rng) * 4), 1.0, 1.0);
+    }
+    if (kind != 0) s.noise = random_signal(rng, 1, 1 + static_cast<int>(u(rng) * 4), 1.0, 0.05);
+    Eigen::VectorXd x0(n);
+    for (Eigen::Index i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
+  }
+  EXPECT_GT(compared, 500);
+}
+
+TEST(BlockFlow, ChunkedRunsAreBitIdentical) {
+  std::mt19937 rng(5);
+  for (const System& s : {double_integrator(1e6), defective_plant(rng, 0.5)}) {
+    const Eigen::Index n = s.nstates();
+    const Eigen::VectorXd x0 = Eigen::VectorXd::Constant(n, 1.0);
+    Simulator one(s, x0, Eigen::MatrixXd::Zero(s.npairs(), 2), opts(3.0, FlowMethod::Block));
+    one.advance_to(3.0);
+    Simulator cut(s, x0, Eigen::MatrixXd::Zero(s.npairs(), 2), opts(3.0, FlowMethod::Block));
+    for (int c = 1; c <= 13; ++c) cut.advance_to(3.0 * c / 13);
+    ASSERT_GE(one.spikes().size(), 5u);
+    ASSERT_EQ(one.spikes().size(), cut.spikes().size());
+    for (std::size_t i = 0; i < one.spikes().size(); ++i) EXPECT_EQ(one.spikes().time[i], cut.spikes().time[i]);
+    EXPECT_EQ(one.state(), cut.state());
+  }
+}
+
+TEST(BlockFlow, WhereAutoTakesIt) {
+  std::mt19937 rng(3);
+  // Diagonalisable stiff plants keep the modal path, small soft ones the Taylor path.
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(4, 4);
+  D.diagonal() << 1.0, -1.0, -1e3, -1e6;
+  EXPECT_TRUE(make_flow(rotated(D, rng, 0.5), FlowMethod::Auto)->method() == FlowMethod::Modal);
+  const System jordan_soft = rotated((Eigen::MatrixXd(2, 2) << -1, 1, 0, -1).finished(), rng, 0.5);
+  Refusal declined;
+  EXPECT_TRUE(make_flow(jordan_soft, FlowMethod::Auto, &declined)->method() == FlowMethod::Taylor);
+  EXPECT_EQ(make_flow(jordan_soft, FlowMethod::Block)->method(), FlowMethod::Block);
+  // A near-defective pair the modal gate lets through (cond(V) ~ 4e3) behind a fast pole:
+  // the block flow, exact where the modal one is exact to cond(V) ulps.
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(3, 3);
+  N << -1.0, 1.0, 0.3, 0.0, -1.0 - 5e-4, 0.5, 0.0, 0.0, -1e4;
+  const System near = rotated(N, rng, 0.5);
+  EXPECT_TRUE(make_flow(near, FlowMethod::Modal)->method() == FlowMethod::Modal);
+  EXPECT_TRUE(make_flow(near, FlowMethod::Auto, &declined)->method() == FlowMethod::Block);
+  EXPECT_EQ(declined.reason, RefusalReason::IllConditioned) << declined.detail;
+  // A double pole far out (a fast Jordan block) is kept in the block flow's series, whose
+  // step it then sets: exact, but Auto keeps the Taylor flow and says why.
+  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(4, 4);
+  F << 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -1e5, 1e5, 0, 0, 0, -1e5;
+  System fast_jordan = double_integrator(1.0);
+  fast_jordan.A = F;
+  fast_jordan.B = (Eigen::MatrixXd(4, 1) << 0, 0, 0, 1e5).finished();
+  fast_jordan.C = (Eigen::MatrixXd(1, 4) << 1, 1, 0, 0).finished();
+  EXPECT_TRUE(make_flow(fast_jordan, FlowMethod::Auto, &declined)->method() == FlowMethod::Taylor);
+  EXPECT_NE(declined.detail.find("fast cluster"), std::string::npos) << declined.detail;
+  const auto forced = make_flow(fast_jordan, FlowMethod::Block);
+  EXPECT_LT(forced->max_step(), 1e-4);
+}
