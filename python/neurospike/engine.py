@@ -119,8 +119,8 @@ class FlowRecord:
     one fixed linear flow, so the arc is known exactly everywhere from it.
 
     ``segment_times`` and ``output_signs`` are the segments' start times and the signs of the
-    watched outputs on each; ``flow`` is the flow method every segment took ("taylor" or
-    "modal"), with which :meth:`sample` gives exact values: the run's own flow, never a new
+    watched outputs on each; ``flow`` is the flow method every segment took ("taylor",
+    "modal" or "block"), with which :meth:`sample` gives exact values: the run's own flow, never a new
     choice of ``flow="auto"``.
     """
 
@@ -252,7 +252,7 @@ class Stepper:
 
     @property
     def flow(self) -> str:
-        """The flow method the run takes: "modal" or "taylor"."""
+        """The flow method the run takes: "taylor", "modal" or "block"."""
         return _FLOW_NAMES[self._sim.flow]
 
     @property
@@ -306,7 +306,7 @@ def run_batch(systems: Sequence[System], initial_states: np.ndarray, *, initial_
 
 
 def flow_names(codes: np.ndarray) -> np.ndarray:
-    """``BatchResult.flow`` (int codes) as method names ("taylor", "modal"; "" for a run that
+    """``BatchResult.flow`` (int codes) as method names ("taylor", "modal", "block"; "" for a run that
     could not be made)."""
     names = {int(m.value): ("" if m == _cpp.FlowMethod.AUTO else name) for name, m in _FLOW_METHODS.items()}
     return np.array([names[int(c)] for c in np.asarray(codes)], dtype=object)

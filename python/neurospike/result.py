@@ -186,7 +186,7 @@ class SimulationResult:
         run's own flow method, ``flow_record.flow``); None for runs made with
         ``record_events=False``.
     flow : str
-        The flow method the run took, "taylor" or "modal" (``flow="auto"`` resolved); "" for a
+        The flow method the run took, "taylor", "modal" or "block" (``flow="auto"`` resolved); "" for a
         result made by hand without one.
     """
 

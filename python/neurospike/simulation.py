@@ -215,13 +215,15 @@ class Simulator:
 
     @property
     def flow(self) -> str:
-        """How this run computes its flows: "modal" or "taylor" (``flow="auto"`` resolved)."""
+        """How this run computes its flows: "taylor", "modal" or "block" (``flow="auto"``
+        resolved)."""
         return self._stepper.flow
 
     @property
     def flow_declined(self) -> str:
         """With ``flow="auto"``: why the method not taken was declined, e.g. ``"defective: ..."``
-        for a plant whose A has a Jordan block ("" when the method was forced or "modal" taken)."""
+        for a plant whose A has a Jordan block (then "block" or "taylor" taken; "" when the method
+        was forced or "modal" taken)."""
         return self._stepper.flow_declined
 
     @property
@@ -338,7 +340,7 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
     chunks : int, optional
         Number of chunks the horizon is cut into (default 1, or 200 with progress or
         recording). The result does not depend on it.
-    flow : {"auto", "taylor", "modal"}, default "auto"
+    flow : {"auto", "taylor", "modal", "block"}, default "auto"
         How flows between events are computed; every choice is exact to machine precision.
         "taylor": a Taylor model of the whole state, steps of at most ``1 / ||M||_inf`` (M the
         closed loop's matrix). "modal": in the plant's eigenvector basis, every mode in closed
@@ -346,9 +348,16 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         cost nothing, and a step costs O(n) per output and order instead of O(n^2). It needs a
         diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4:
         otherwise ValueError, saying why ("defective", "ill-conditioned ... cond(V) = ..."). Its
-        results are exact to about cond(V) ulps, the Taylor path's to a few. Disturbance and
-        noise are taken on either path. "auto" takes "modal" where it applies and pays
-        (n >= 32, or fast modes that make the steps 4x longer), else "taylor";
+        results are exact to about cond(V) ulps, the Taylor path's to a few. "block": in the
+        plant's block-diagonal basis (Jordan blocks and clusters of close eigenvalues kept
+        whole, no eigenvector basis needed), slow blocks as Taylor series of their own
+        matrices, fast real and complex modes in closed form as on the modal path; exact on
+        every plant whose block basis is conditioned below 1e4 (ValueError otherwise). A fast
+        Jordan block or cluster stays in the series and sets the step. Disturbance and noise
+        are taken on every path. "auto" takes "modal" where it applies and pays (n >= 32, or
+        fast modes that make the steps 4x longer) and its cond(V) is below 1e3, "block" where
+        the modal path refuses the plant or cond(V) is above 1e3 and "block" pays, else
+        "taylor";
         :attr:`Simulator.flow` and ``SimulationResult.flow`` tell which (the result's
         ``sample`` uses that same method), :attr:`Simulator.flow_declined` why not the other.
 

@@ -8,7 +8,7 @@ array                       content
 ``header``                  JSON text: ``format`` ("neurospike-run"), ``version`` (1),
                             ``termination`` (its name), ``t_final``, ``t_end``, ``metrics``
                             (the engine's figures, in ``Metrics`` field order), ``flow`` (the
-                            flow method the run took, "taylor" or "modal"; a file without it
+                            flow method the run took, "taylor", "modal" or "block"; a file without it
                             loads with the method ``flow="auto"`` takes for its plant) and,
                             for each signal, its ``after`` rule; ``names``: the plant's state,
                             input and output names that were given (``Plant.named()``)

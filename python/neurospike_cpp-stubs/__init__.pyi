@@ -150,6 +150,7 @@ class FlowMethod(enum.Enum):
     How the flow between events is computed.
     """
     AUTO: typing.ClassVar[FlowMethod]
+    BLOCK: typing.ClassVar[FlowMethod]
     MODAL: typing.ClassVar[FlowMethod]
     TAYLOR: typing.ClassVar[FlowMethod]
     @classmethod
@@ -242,7 +243,7 @@ class Simulator:
     """
     def __init__(self, system: System, initial_state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], initial_potentials: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], *, t_final: typing.SupportsFloat | typing.SupportsIndex, max_jumps: typing.SupportsInt | typing.SupportsIndex, state_bound: typing.SupportsFloat | typing.SupportsIndex = ..., record: bool = True, window_start: typing.SupportsFloat | typing.SupportsIndex = 0.0, flow: FlowMethod = FlowMethod.AUTO, stop_diverged: bool = True) -> None:
         """
-        initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and flow segments; window_start begins the window of the steady-state metrics; flow chooses how flows are computed (FlowMethod; ValueError if MODAL does not apply); stop_diverged stops the run with DIVERGED once its state provably outgrows what the kicks can pull back.
+        initial_state (n,); initial_potentials (K, 2) >= 0; t_final > 0; max_jumps >= 0; state_bound > 0 stops the run when max |x_i| exceeds it; record keeps spikes and flow segments; window_start begins the window of the steady-state metrics; flow chooses how flows are computed (FlowMethod; ValueError if MODAL or BLOCK does not apply); stop_diverged stops the run with DIVERGED once its state provably outgrows what the kicks can pull back.
         """
     def advance_to(self, t: typing.SupportsFloat | typing.SupportsIndex) -> Termination:
         """
@@ -269,12 +270,12 @@ class Simulator:
     @property
     def flow(self) -> FlowMethod:
         """
-        The flow method this run takes (MODAL or TAYLOR; AUTO resolved).
+        The flow method this run takes (TAYLOR, MODAL or BLOCK; AUTO resolved).
         """
     @property
     def flow_declined(self) -> str:
         """
-        With flow=AUTO, why the other method was not taken (e.g. 'defective: ...'); '' when forced or when MODAL was taken.
+        With flow=AUTO, why the other method was not taken (e.g. 'defective: ...'); '' when forced or when MODAL was taken (with BLOCK taken, why MODAL was not).
         """
     @property
     def jumps(self) -> int:
@@ -333,7 +334,7 @@ class BatchOutcome:
     @property
     def flow(self) -> FlowMethod:
         """
-        The flow method the run took (TAYLOR or MODAL; AUTO for a run that could not be made).
+        The flow method the run took (TAYLOR, MODAL or BLOCK; AUTO for a run that could not be made).
         """
     @property
     def metrics(self) -> Metrics:

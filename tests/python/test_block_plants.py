@@ -100,9 +100,13 @@ CASES = {
     "near_defective_3e-4_taylor": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
     "near_defective_5e-4_modal": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
     "near_defective_5e-4_taylor": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
+    "near_defective_3e-4_block": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "block", None),
+    "near_defective_5e-4_block": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "block", None),
     "spring_chain_1e6": (spring_chain(1e6), PAIR, [1.0, 0.0, 0.5, 0.0, 0.0], 2.0, "auto", None),
+    "spring_chain_1e6_block": (spring_chain(1e6), PAIR, [1.0, 0.0, 0.5, 0.0, 0.0], 2.0, "block", None),
     "spread_1e5_1e7_modal": (spread_modes(), PAIR, [2.0] * 4, 4.0, "modal", 20),
     "spread_1e5_1e7_taylor": (spread_modes(), PAIR, [2.0] * 4, 4.0, "taylor", 20),
+    "spread_1e5_1e7_block": (spread_modes(), PAIR, [2.0] * 4, 4.0, "block", 20),
 }
 
 # Measured on today's engine (the figures of each reason); strict, so that a fix shows.
@@ -116,13 +120,15 @@ TIME_XFAIL = {
 TAYLOR_SAMPLING = ("res.sample() on the Taylor path reads potentials {over} x delta above the "
                    "threshold just before a spike (the rounding of delta is 1.8e-15 x delta)")
 OVERSHOOT_XFAIL = {
-    "double_integrator_1e4": TAYLOR_SAMPLING.format(over="1.8e-13"),
-    "double_integrator_1e6": TAYLOR_SAMPLING.format(over="9.5e-14"),
     "spread_1e5_1e7_taylor": TAYLOR_SAMPLING.format(over="1.0e-13"),
     "near_defective_3e-4_modal": ("res.sample() on the modal path of a near-defective pair reads "
                                   "potentials 2.2e-12 x delta above the threshold"),
     "near_defective_5e-4_modal": ("res.sample() on the modal path of a near-defective pair reads "
                                   "potentials 2.4e-12 x delta above the threshold"),
+    "spring_chain_1e6_block": ("res.sample() on the block path of the spring chain reads potentials "
+                               "1.1e-14 x delta above the threshold just before a spike (the modal path: "
+                               "6.9e-16; sampled at 22 times inside the run both are off the oracle by about "
+                               "2e-14 x delta)"),
 }
 
 
@@ -158,13 +164,18 @@ def test_sampled_potentials_never_exceed_their_threshold(name):
 
 
 def test_the_flows_taken():
-    """What each case exercises: the defective plants cannot take the modal path, the near-
-    defective pairs pass its conditioning gate, the spring chain is diagonalisable."""
-    flows = {name: ns.Simulator(plant, pair, t_final, x0, flow=flow).flow
+    """What each case exercises: the defective plants cannot take the modal path and take the
+    block path, the near-defective pairs pass the modal conditioning gate, the spring chain is
+    diagonalisable."""
+    flows = {name: ns.Simulator(plant, pair, t_final, x0, flow=flow)
              for name, (plant, pair, x0, t_final, flow, _) in CASES.items()}
-    assert all(flows[f"double_integrator_{p}"] == "taylor" for p in ("1e3", "1e4", "1e6"))
-    assert flows["near_defective_3e-4_modal"] == flows["near_defective_5e-4_modal"] == "modal"
-    assert flows["spring_chain_1e6"] == "modal"
+    for p in ("1e3", "1e4", "1e6"):
+        sim = flows[f"double_integrator_{p}"]
+        assert sim.flow == "block"
+        assert sim.flow_declined.startswith(("defective", "ill-conditioned")), sim.flow_declined
+    assert flows["near_defective_3e-4_modal"].flow == flows["near_defective_5e-4_modal"].flow == "modal"
+    assert flows["spring_chain_1e6"].flow == "modal"
+    assert all(flows[name].flow == "block" for name in CASES if name.endswith("_block"))
     with pytest.raises(ValueError, match="defective"):
         ns.simulate(double_integrator(1e3), PAIR, 1.0, [1.0, 0.0, 0.0], flow="modal")
 
@@ -177,10 +188,9 @@ def _steps_per_spike(name):
     return sim.steps / sim.jumps
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="the double integrator takes the Taylor path, whose step "
-                   "follows the actuator pole: 72, 716 and 9,294 steps per spike at -1e3, -1e4, "
-                   "-1e6 against 2 for the spring chain behind -1e6 on the modal path")
 def test_double_integrator_costs_what_a_diagonalisable_plant_costs():
+    # On the Taylor path the step follows the actuator pole: 72, 716 and 9,294 steps per spike
+    # at -1e3, -1e4, -1e6; on the block path the fast pole is an exponential term.
     chain = _steps_per_spike("spring_chain_1e6")
     costs = [_steps_per_spike(f"double_integrator_{p}") for p in ("1e3", "1e4", "1e6")]
     assert max(costs) <= 3 * min(costs)

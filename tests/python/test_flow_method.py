@@ -78,8 +78,8 @@ def test_sampling_takes_the_run_s_method_not_a_new_choice():
 
 def near_defective(seed=6):
     """Eigenvalues -1 and -1 - 5e-4 with eigenvectors 5e-4 apart (cond(V) ~ 1e4, inside the
-    modal gate) and an actuator at -1e3: "auto" takes the modal flow, exact to about cond(V)
-    ulps only, where the Taylor flow is exact to a few."""
+    modal gate) and an actuator at -1e3: the modal flow is exact to about cond(V) ulps only,
+    where the Taylor and block flows are exact to a few, and "auto" takes the block flow."""
     rng = np.random.default_rng(seed)
     d = 5e-4 * rng.uniform(0.5, 2)
     q, r = np.linalg.qr(rng.standard_normal((3, 3)))
@@ -90,12 +90,12 @@ def near_defective(seed=6):
 
 
 def test_samples_of_a_forced_taylor_run_are_the_taylor_flow_s():
-    # Sampled on the modal flow (a new "auto" choice), this run's potentials read up to
-    # 2e-12 delta above their threshold just before the spikes; on its own flow they read the
-    # threshold the oracle gives there, to rounding.
+    # Sampled on the modal flow, this run's potentials read up to 2e-12 delta above their
+    # threshold just before the spikes; on its own flow they read the threshold the oracle
+    # gives there, to rounding.
     plant, x0 = near_defective()
     pair = ns.NeuronPair(alpha=0.3, mu=0.2, delta=0.04)
-    assert ns.Simulator(plant, pair, 1.0, x0).flow == "modal"
+    assert ns.Simulator(plant, pair, 1.0, x0).flow == "block"
     res = ns.simulate(plant, pair, 4.0, x0, flow="taylor", max_jumps=6)
     ref = reference_simulate(plant.A.tolist(), plant.B.tolist(), plant.C.tolist(),
                              [dict(alpha=0.3, mu=0.2, delta=0.04, output=0, input=0)], x0.tolist(), 4.0,
@@ -115,7 +115,7 @@ def test_a_refused_method_says_why():
     with pytest.raises(ValueError, match=r"flow='modal' refuses this plant \((defective|ill-conditioned)\)"):
         ns.simulate(plant, PAIR, 1.0, X0, flow="modal")
     sim = ns.Simulator(plant, PAIR, 1.0, X0)
-    assert sim.flow == "taylor"
+    assert sim.flow == "block"  # "auto" takes the block flow, and says why not the modal one
     assert sim.flow_declined.startswith(("defective", "ill-conditioned")) and "cond(V)" in sim.flow_declined
     assert ns.Simulator(stiff(), PAIR, 1.0, X0).flow_declined == ""
     assert ns.Simulator(stiff(), PAIR, 1.0, X0, flow="taylor").flow_declined == ""
@@ -127,10 +127,11 @@ def test_batch_runs_take_the_flow_argument_and_report_their_method():
     kw = dict(initial_potentials=None, t_final=np.full(2, 0.3), max_jumps=50, state_bound=1e9,
               window_start=np.zeros(2), workers=1, keep_events=[], progress=None)
     auto = run_batch(systems, np.vstack([X0, X0]), **kw)
-    assert list(ns.engine.flow_names(auto.flow)) == ["modal", "taylor"]
+    assert list(ns.engine.flow_names(auto.flow)) == ["modal", "block"]
     taylor = run_batch(systems, np.vstack([X0, X0]), flow="taylor", **kw)
     assert list(ns.engine.flow_names(taylor.flow)) == ["taylor", "taylor"]
-    assert auto[1].steps == taylor[1].steps and auto[1].metrics.spikes == taylor[1].metrics.spikes
+    # the same spikes in fewer steps: the actuator pole is an exponential term on the block path
+    assert auto[1].metrics.spikes == taylor[1].metrics.spikes and auto[1].steps < taylor[1].steps
     modal = run_batch(systems, np.vstack([X0, X0]), flow="modal", **kw)
     assert modal[0].flow == cpp.FlowMethod.MODAL and modal.error[0] is None
     assert modal[1].flow == cpp.FlowMethod.AUTO and "refuses this plant" in modal.error[1]
@@ -143,13 +144,15 @@ def test_sweeps_take_the_flow_argument_and_report_their_method(path, monkeypatch
     if path == "general":
         monkeypatch.setenv("NEUROSPIKE_SWEEP_PATH", "general")
     # A[0, 1] = 0 leaves 0 a double eigenvalue with two eigenvectors (diagonalisable, a fast
-    # actuator: "auto" takes the modal flow); A[0, 1] = 1 makes it a Jordan block.
+    # actuator: "auto" takes the modal flow); A[0, 1] = 1 makes it a Jordan block, for which
+    # "auto" takes the block flow.
     base = SweepBase(actuated_double_integrator(), PAIR, X0, 0.3, max_jumps=50)
     grid = {"A[0,1]": [0.0, 1.0]}
-    assert list(sweep(base, grid)["flow"]) == ["modal", "taylor"]
+    assert list(sweep(base, grid)["flow"]) == ["modal", "block"]
     assert list(sweep(base, grid, flow="taylor")["flow"]) == ["taylor", "taylor"]
     forced = ns.sweep(base, grid, flow="modal")
     assert list(forced["flow"]) == ["modal", ""]
     assert forced["error"].isna().tolist() == [True, False] and "refuses this plant" in forced["error"][1]
+    assert list(sweep(base, grid, flow="block")["flow"]) == ["block", "block"]
     with pytest.raises(ValueError, match="flow must be one of"):
         sweep(base, grid, flow="fast")

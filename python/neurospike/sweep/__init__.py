@@ -47,7 +47,7 @@ Results
 One row per run, in grid order: the swept values, then
 
 ``spikes``, ``steps``, ``termination`` (a :class:`neurospike.Termination` name, or ``"ERROR"``),
-``flow`` (the flow method the run took, ``"taylor"`` or ``"modal"``; ``""`` for a row not run),
+``flow`` (the flow method the run took, ``"taylor"``, ``"modal"`` or ``"block"``; ``""`` for a row not run),
 ``t_end``, ``last_spike_time``, ``min_isi``, ``min_isi_window``, ``ultimate_bound`` (the sup of ``|x_i|``
 over the window ``[window_start, t_end]`` of the exact arc, NaN if the run stopped before the window),
 ``max_abs_y_window`` (at jump sides and step ends),
@@ -279,10 +279,10 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
         Stream the rows to this Parquet file chunk by chunk instead of returning them (bounded
         memory); a column ``row`` holds each row's grid position. On Ctrl-C every finished row
         is on disk before a :class:`KeyboardInterrupt` is raised.
-    flow : {"auto", "taylor", "modal"}, default "auto"
+    flow : {"auto", "taylor", "modal", "block"}, default "auto"
         How every row computes its flows, as in :func:`neurospike.simulate`; the method each
         row took is its ``flow`` column. A row whose plant refuses a forced ``"modal"`` (a
-        defective or ill-conditioned ``A``) is not run: the reason is in its ``error`` column.
+        defective or ill-conditioned ``A``) or ``"block"`` is not run: the reason is in its ``error`` column.
 
     Returns
     -------
