@@ -197,6 +197,10 @@ std::string refusal_message(FlowMethod m, const Refusal& why) {
 // flow) and it pays.
 constexpr double kModalExactCondition = 1e3;
 constexpr double kBlockGain = 10.0;
+// The block flow pays by dimension alone where its series costs this many times less than the
+// Taylor flow's (sum size_b^2 against n^2): a single cluster of 34 states (the chain of equal
+// filters of tools/plants.py) runs 3.3x slower on the block path than on the Taylor path.
+constexpr double kSmallBlocks = 8.0;
 
 // The Auto policy: the modal flow where it is exact and pays; the block flow where the modal
 // one refuses the plant or is exact to cond(V) ulps only, and the block flow pays; else the
@@ -228,7 +232,12 @@ std::unique_ptr<Flow> choose_flow(const System& system, Refusal* declined) {
       std::unique_ptr<Flow> block = BlockFlow::make(system, block_why);
       if (block) {
         const BlockFlow& b = static_cast<const BlockFlow&>(*block);
-        if ((!modal || kBlockGain * b.condition() <= cond) && pays(*block, b.has_fast_modes())) {
+        // By dimension only where the blocks are small: one cluster of all n states (a chain
+        // of equal filters) costs what the Taylor series costs, plus the change of basis.
+        const double nn = static_cast<double>(n) * static_cast<double>(n);
+        const bool cheap = n >= kModalDimension && kSmallBlocks * b.series_cost() <= nn;
+        const bool fast = b.has_fast_modes() && block->max_step() >= 4.0 * taylor->max_step();
+        if ((!modal || kBlockGain * b.condition() <= cond) && (cheap || fast)) {
           if (declined) {
             *declined = why;
             if (modal) {

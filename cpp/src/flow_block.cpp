@@ -118,6 +118,7 @@ BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, 
     for (Eigen::Index r = 0; r < b.size; ++r)
       for (Eigen::Index c = 0; c < b.size; ++c) mats_.push_back(M(r, c));
     parts_.push_back(part);
+    series_cost_ += static_cast<double>(b.size) * static_cast<double>(b.size);
   }
   condition_ = d.condition * worst_w;
   max_step_ = slow > 0.0 ? 1.0 / slow : std::numeric_limits<double>::infinity();

@@ -36,6 +36,8 @@ class BlockFlow final : public Flow {
   bool fast_cluster() const { return fast_cluster_; }
   // ||X||_1 ||X^-1||_1 of the blocks' basis (the fast pairs' rotations included).
   double condition() const { return condition_; }
+  // sum size_b^2 over the blocks: the series' cost per order (the Taylor flow's is n^2).
+  double series_cost() const { return series_cost_; }
 
   void expand_outputs(const double* z, double h, bool continued) override;
   void evaluate(double tau, double* z) const override;
@@ -67,6 +69,7 @@ class BlockFlow final : public Flow {
   std::vector<FastMode> modes_;
   bool fast_cluster_ = false;
   double condition_ = 0.0;
+  double series_cost_ = 0.0;
   double max_norm_ = 0.0;  // the largest ||A_b||_inf: below 1 / max_norm_ every block is in the series
   Eigen::MatrixXd X_, Xinv_;
   Eigen::MatrixXd Cf_, Cf_abs_;  // watched rows of C X and their magnitudes (nw x n)

@@ -282,4 +282,24 @@ TEST(BlockFlow, WhereAutoTakesIt) {
   EXPECT_NE(declined.detail.find("fast cluster"), std::string::npos) << declined.detail;
   const auto forced = make_flow(fast_jordan, FlowMethod::Block);
   EXPECT_LT(forced->max_step(), 1e-4);
+  // A Jordan block of 40 equal filters is one cluster: no cheaper than the Taylor series.
+  System chain = double_integrator(1.0);
+  chain.A = -Eigen::MatrixXd::Identity(40, 40);
+  for (int i = 0; i + 1 < 40; ++i) chain.A(i, i + 1) = 1.0;
+  chain.B = Eigen::MatrixXd::Zero(40, 1);
+  chain.B(39, 0) = 1.0;
+  chain.C = Eigen::MatrixXd::Zero(1, 40);
+  chain.C(0, 0) = 1.0;
+  EXPECT_TRUE(make_flow(chain, FlowMethod::Auto, &declined)->method() == FlowMethod::Taylor) << declined.detail;
+  // Ten double integrators, each behind its own fast actuator (40 states in small blocks).
+  System many = double_integrator(1.0);
+  many.A = Eigen::MatrixXd::Zero(40, 40);
+  for (int k = 0; k < 40; k += 4) {
+    many.A(k, k + 1) = many.A(k + 1, k + 2) = 1.0;
+    many.A(k + 2, k + 2) = -1e2 * (k + 4);
+    many.A(k + 3, k + 3) = -0.5;
+  }
+  many.B = Eigen::MatrixXd::Ones(40, 1);
+  many.C = Eigen::MatrixXd::Ones(1, 40);
+  EXPECT_TRUE(make_flow(many, FlowMethod::Auto, &declined)->method() == FlowMethod::Block) << declined.detail;
 }
