@@ -63,14 +63,16 @@ System rotated(const Eigen::MatrixXd& T, std::mt19937& rng, double mu) {
 }
 
 // A random plant outside the modal path: a Jordan block of size 2 or 3 (or two eigenvalues
-// 1e-5 apart, coupled) at a slow eigenvalue, an optional slow complex pair, and fast real
-// poles up to 1e4 (so that the Taylor path can still be run to compare).
+// 1e-5 apart, coupled) at a slow eigenvalue, an optional slow complex pair, fast real poles
+// up to 1e4 and an optional fast complex pair, strongly non-normal (so that the Taylor path
+// can still be run to compare).
 System defective_plant(std::mt19937& rng, double mu) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const int jordan = 2 + static_cast<int>(u(rng) * 2);
   const bool pair_too = u(rng) < 0.5;
   const int fast = 1 + static_cast<int>(u(rng) * 2);
-  const int n = jordan + (pair_too ? 2 : 0) + fast;
+  const bool fast_pair = u(rng) < 0.5;
+  const int n = jordan + (pair_too ? 2 : 0) + fast + (fast_pair ? 2 : 0);
   Eigen::MatrixXd T = Eigen::MatrixXd::Zero(n, n);
   const double lam = u(rng) < 0.5 ? 0.0 : -0.5 * u(rng);
   const bool cluster = u(rng) < 0.3;
@@ -87,6 +89,13 @@ System defective_plant(std::mt19937& rng, double mu) {
     k += 2;
   }
   for (int i = 0; i < fast; ++i, ++k) T(k, k) = -std::pow(10.0, 2.0 + 2.0 * u(rng));
+  if (fast_pair) {
+    // -a +- i sqrt(b c) with b / c up to 100: the pair's real basis is not orthogonal.
+    const double a = std::pow(10.0, 2.0 + 1.5 * u(rng)), w = a * (0.2 + 3.0 * u(rng)), r = 1.0 + 9.0 * u(rng);
+    T(k, k) = T(k + 1, k + 1) = -a;
+    T(k, k + 1) = w * r;
+    T(k + 1, k) = -w / r;
+  }
   // Couplings from the slow part to the fast poles (upper triangle: same eigenvalues).
   for (int i = 0; i < jordan; ++i)
     for (int j = jordan; j < n; ++j) T(i, j) = u(rng) - 0.5;

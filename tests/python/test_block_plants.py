@@ -32,6 +32,13 @@ def double_integrator(pole):
     return ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 1.0, 0.0]])
 
 
+def double_integrator_fast_pair(a=1e4, w=3e4):
+    """The double integrator behind a lightly damped fast actuator, poles -a +- i w (unit DC
+    gain): a Jordan block beside a fast complex pair."""
+    A = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, -a, w], [0.0, 0.0, -w, -a]]
+    return ns.Plant(A, [[0.0], [0.0], [0.0], [(a * a + w * w) / w]], [[1.0, 1.0, 0.0, 0.0]])
+
+
 def near_defective(sep):
     """Eigenvalues -1 and -1 - sep of a triangular A: cond(V) about 2 / sep."""
     return ns.Plant([[-1.0, 1.0], [0.0, -1.0 - sep]], [[0.0], [1.0]], [[1.0, 0.0]])
@@ -96,6 +103,7 @@ CASES = {
     "double_integrator_1e4": (double_integrator(1e4), PAIR, [1.0, 0.0, 0.0], 1.0, "auto", None),
     # the Taylor path needs about 1e5 steps per spike here: 6 spikes are enough
     "double_integrator_1e6": (double_integrator(1e6), PAIR, [1.0, 0.0, 0.0], 1.0, "auto", 6),
+    "double_integrator_fast_pair": (double_integrator_fast_pair(), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "near_defective_3e-4_modal": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
     "near_defective_3e-4_taylor": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
     "near_defective_5e-4_modal": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
@@ -173,6 +181,7 @@ def test_the_flows_taken():
         sim = flows[f"double_integrator_{p}"]
         assert sim.flow == "block"
         assert sim.flow_declined.startswith(("defective", "ill-conditioned")), sim.flow_declined
+    assert flows["double_integrator_fast_pair"].flow == "block"
     assert flows["near_defective_3e-4_modal"].flow == flows["near_defective_5e-4_modal"].flow == "modal"
     assert flows["spring_chain_1e6"].flow == "modal"
     assert all(flows[name].flow == "block" for name in CASES if name.endswith("_block"))
