@@ -6,6 +6,8 @@
 
 #include "flow_rules.hpp"
 
+#include <unsupported/Eigen/MatrixFunctions>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -71,13 +73,43 @@ BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, 
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return speed(blocks[a]) > speed(blocks[b]); });
   const std::size_t nfast = fast_prefix(blocks, order, mu_max, false);
-  fast_cluster_ = fast_prefix(blocks, order, mu_max, true) > nfast;
-  std::vector<char> fast(blocks.size(), 0);
-  for (std::size_t k = 0; k < nfast; ++k) fast[order[k]] = 1;
-
+  const std::size_t nall = fast_prefix(blocks, order, mu_max, true);
   X_ = std::move(d.X);
   Xinv_ = std::move(d.Xinv);
-  double worst_w = 1.0;  // the largest cond_1 of a fast pair's real basis
+  double worst_w = 1.0;  // the largest cond_1 of a fast pair's real basis or a cluster's scaling
+  // A fast cluster A_b = c I + N decays as e^{(c + ||N||) t} at least: a diagonal scaling by
+  // powers of two (exact) shrinks the couplings above its diagonal until ||N||_inf <= |c| / 2,
+  // at a cost of at most 1e3 in condition. With a disturbance (no particular solution of a
+  // cluster here) or where that fails, fast clusters stay in the series and set the step.
+  std::vector<double> decay(blocks.size(), 0.0);
+  std::vector<Eigen::VectorXd> scaling(blocks.size());
+  bool clusters_ok = nall > nfast && !(signals_ && !sys_->disturbance.empty());
+  for (std::size_t k = nfast; clusters_ok && k < nall; ++k) {
+    const Block& b = blocks[order[k]];
+    if (b.kind != BlockKind::Cluster) continue;
+    const double c = b.matrix.trace() / static_cast<double>(b.size);
+    bool done = false;
+    for (int e = 0; e <= 20 && !done; ++e) {
+      const double eps = std::ldexp(1.0, -e);
+      if (std::pow(eps, -static_cast<double>(b.size - 1)) > 1e3) break;
+      Eigen::VectorXd s(b.size);
+      for (Eigen::Index i = 0; i < b.size; ++i) s[i] = std::ldexp(1.0, -e * static_cast<int>(i));
+      Eigen::MatrixXd N = s.cwiseInverse().asDiagonal() * b.matrix * s.asDiagonal();
+      N.diagonal().array() -= c;
+      const double nn = inf_norm_rows(N);
+      if (c < 0.0 && nn <= 0.5 * -c) {
+        decay[order[k]] = -c - nn;
+        scaling[order[k]] = s;
+        worst_w = std::max(worst_w, std::pow(eps, -static_cast<double>(b.size - 1)));
+        done = true;
+      }
+    }
+    clusters_ok = done;
+  }
+  const std::size_t taken = clusters_ok ? nall : nfast;
+  fast_cluster_ = nall > taken;
+  std::vector<char> fast(blocks.size(), 0);
+  for (std::size_t k = 0; k < taken; ++k) fast[order[k]] = 1;
   double slow = mu_max;
   max_norm_ = 0.0;
   for (std::size_t i = 0; i < blocks.size(); ++i) {
@@ -87,7 +119,15 @@ BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, 
     part.size = b.size;
     part.mat = mats_.size();
     Eigen::MatrixXd M = b.matrix;
-    if (fast[i]) {
+    if (fast[i] && b.kind == BlockKind::Cluster) {
+      const Eigen::VectorXd& s = scaling[i];
+      M = s.cwiseInverse().asDiagonal() * M * s.asDiagonal();
+      X_.middleCols(b.offset, b.size) = X_.middleCols(b.offset, b.size) * s.asDiagonal();
+      Xinv_.middleRows(b.offset, b.size) = s.cwiseInverse().asDiagonal() * Xinv_.middleRows(b.offset, b.size);
+      part.cluster = true;
+      part.decay = decay[i];
+      folds_ = true;
+    } else if (fast[i]) {
       FastMode md;
       md.col = b.offset;
       md.pair = b.size == 2;
@@ -168,6 +208,8 @@ BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, 
   out_fold_.assign(static_cast<std::size_t>(nw_), 0.0);
   ytail_.assign(static_cast<std::size_t>(nw_), 0.0);
   pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
+  cluster_out_.assign(static_cast<std::size_t>(nw_), 0.0);
+  cluster_pot_.assign(static_cast<std::size_t>(P), 0.0);
   Ymag_.setZero(kMaxOrder + 1, nw_);
   set_piece(0.0);
 }
@@ -196,8 +238,10 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
     const Part& part = parts_[i];
     exp_part_[i] = part.mode >= 0 && part.norm * h > 1.0;
     if (part.mode >= 0) exp_[static_cast<std::size_t>(part.mode)] = exp_part_[i];
-    if (exp_part_[i]) G_.col(0).segment(part.offset, part.size).setZero();
   }
+  if (!fold_clusters(h)) return;
+  for (std::size_t i = 0; i < parts_.size(); ++i)
+    if (exp_part_[i]) G_.col(0).segment(parts_[i].offset, parts_[i].size).setZero();
   U_.col(0) = G_.col(0).cwiseAbs();
   // An exponential mode's free part: phi less its particular solution P0 + P1 (t - t0) on the
   // piece (phi' = lambda phi + beta + b1 (t - t0)).
@@ -259,7 +303,7 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
     Ymag_(0, w) = slow_mag;
     out_count_[wi] = count;
     out_bound_[wi] = bound;
-    out_fold_[wi] = fold;
+    out_fold_[wi] = fold + cluster_out_[wi];
     const double full = y0 + fast0;
     if (std::abs(full) > kSignificance * total) {
       sign_[wi] = full > 0 ? 1 : -1;
@@ -294,6 +338,45 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
       }
     }
   }
+}
+
+bool BlockFlow::fold_clusters(double h) {
+  std::fill(cluster_out_.begin(), cluster_out_.end(), 0.0);
+  std::fill(cluster_pot_.begin(), cluster_pot_.end(), 0.0);
+  bool any = false;
+  for (const Part& part : parts_) any = any || (part.cluster && part.norm * h > 1.0);
+  if (!any) return true;
+  // Every event function's scale at the start: the magnitudes its value is formed from.
+  const Eigen::VectorXd fa = f0_.cwiseAbs();
+  for (std::size_t i = 0; i < parts_.size(); ++i) {
+    const Part& part = parts_[i];
+    if (!part.cluster || part.norm * h <= 1.0) continue;  // in the series on this step
+    // |y_b(t)| <= ||Cf_b||_1 ||f_b||_inf for all t >= 0, and its integral up to that / decay.
+    const double fn = fa.segment(part.offset, part.size).maxCoeff();
+    bool negligible = true;
+    for (Eigen::Index w = 0; w < nw_ && negligible; ++w) {
+      const double share = Cf_abs_.row(w).segment(part.offset, part.size).sum() * fn;
+      negligible = share <= kFold * Cf_abs_.row(w).dot(fa);
+    }
+    const double* z_xi = K_.data() + n_;
+    for (Eigen::Index q = 0; q < 2 * K_pairs_ && negligible; ++q) {
+      const std::size_t qi = static_cast<std::size_t>(q);
+      const double share = Cf_abs_.row(src_[qi]).segment(part.offset, part.size).sum() * fn / part.decay;
+      negligible = share <= kFold * (delta_[qi] + std::abs(z_xi[q]));
+    }
+    if (!negligible) {
+      // Until it has decayed, the cluster is carried by the series of steps it allows.
+      shorter_ = std::min(shorter_, 1.0 / part.norm);
+      continue;
+    }
+    exp_part_[i] = 1;
+    for (Eigen::Index w = 0; w < nw_; ++w)
+      cluster_out_[static_cast<std::size_t>(w)] += Cf_abs_.row(w).segment(part.offset, part.size).sum() * fn;
+    for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q)
+      cluster_pot_[static_cast<std::size_t>(q)] +=
+          Cf_abs_.row(src_[static_cast<std::size_t>(q)]).segment(part.offset, part.size).sum() * fn / part.decay;
+  }
+  return !(shorter_ < h);
 }
 
 void BlockFlow::blocks_order(int m) {
@@ -369,7 +452,7 @@ void BlockFlow::expand_potentials_impl(const std::int8_t* sign) {
     }
     pot_count_[qi] = count;
     pot_bound_[qi] = bound;
-    pot_fold_[qi] = fold;
+    pot_fold_[qi] = fold + (d != 0.0 ? cluster_pot_[qi] : 0.0);
     k0[q] -= fast0;  // the slow part's value at the start
     peak = std::max(peak, std::abs(k0[q]));
   }
@@ -476,6 +559,15 @@ void BlockFlow::evaluate(double tau, double* z) const {
     if (forced_) v += P0_[j] + P1_[j] * t;
     f_eval_[md.col] = v.real();
     if (md.pair) f_eval_[md.col + 1] = v.imag();
+  }
+  for (std::size_t i = 0; i < parts_.size(); ++i) {
+    const Part& part = parts_[i];
+    if (!part.cluster || !exp_part_[i]) continue;
+    // A folded fast cluster in closed form (its share of the event functions is in their enclosures).
+    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> M(
+        mats_.data() + part.mat, part.size, part.size);
+    const Eigen::MatrixXd Mt = M * t;
+    f_eval_.segment(part.offset, part.size) = Mt.exp() * f0_.segment(part.offset, part.size);
   }
   Eigen::Map<Eigen::VectorXd>(z, n_).noalias() = X_ * f_eval_;
   for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {

@@ -19,9 +19,11 @@ namespace neurospike {
 // (O(sum size_b^2) per order instead of O(n^2)); a fast block of one real eigenvalue or one
 // complex pair is a mode in closed form, carried by its decaying exponential exactly as the
 // modal flow carries it (flow_modal.hpp), so that the step is set by the slow blocks and the
-// leaks. A fast cluster (a repeated pole far out, say) is kept in the series: exact, but its
-// rate then sets the step (fast_cluster() says so; Auto keeps the Taylor flow for it). Runs in
-// the caller's coordinates (the balancing is inside X), so nothing is scaled.
+// leaks. A fast cluster (a repeated pole far out, say) has no such exponential: it is in the
+// series on the short steps it allows until its whole future share of every event function is
+// below the fold threshold, then folded into their enclosures and moved in closed form (e^{A_b t})
+// by evaluate, so that it costs a few dozen short steps per kick instead of setting the step.
+// Runs in the caller's coordinates (the balancing is inside X), so nothing is scaled.
 class BlockFlow final : public Flow {
  public:
   // The block flow of `system`, or null with the reason in `why` when the decomposition is
@@ -29,10 +31,11 @@ class BlockFlow final : public Flow {
   static std::unique_ptr<Flow> make(const System& system, Refusal& why);
   BlockFlow(const System& system, BlockDecomposition blocks);
 
-  // True when some block is carried by its exponential (fast against the loop's leaks).
-  bool has_fast_modes() const { return !modes_.empty(); }
+  // True when some block is carried by its exponential or folded once it has decayed (fast
+  // against the loop's leaks).
+  bool has_fast_modes() const { return !modes_.empty() || folds_; }
   // True when a cluster fast against the rest of the loop is kept in the series and sets the
-  // step (its closed form, polynomial times exponential, is not implemented).
+  // step: with a disturbance, or where no scaling bounds its decay (see flow_block.cpp).
   bool fast_cluster() const { return fast_cluster_; }
   // ||X||_1 ||X^-1||_1 of the blocks' basis (the fast pairs' rotations included).
   double condition() const { return condition_; }
@@ -51,11 +54,16 @@ class BlockFlow final : public Flow {
 
   // A block of the decomposition as the flow runs it: rows [offset, offset + size) of f, its
   // matrix (row-major, at mat in mats_), ||A_b||_inf, and the mode carrying it when it is fast.
+  // A fast cluster (cluster) is folded into the enclosures on a step where its whole future
+  // share of every event function is negligible (decay: a rate with ||e^{A_b t}||_inf <=
+  // e^{-decay t}), and moved in closed form by evaluate; else it is in the series.
   struct Part {
     Eigen::Index offset = 0, size = 0;
     std::size_t mat = 0;
     double norm = 0.0;
     int mode = -1;
+    bool cluster = false;
+    double decay = 0.0;
   };
   // A fast block as a mode: phi = f[col] (+ i f[col + 1] for a pair), phi' = lambda phi.
   struct FastMode {
@@ -68,6 +76,7 @@ class BlockFlow final : public Flow {
   std::vector<double> mats_;
   std::vector<FastMode> modes_;
   bool fast_cluster_ = false;
+  bool folds_ = false;  // some fast cluster is folded once it has decayed
   double condition_ = 0.0;
   double series_cost_ = 0.0;
   double max_norm_ = 0.0;  // the largest ||A_b||_inf: below 1 / max_norm_ every block is in the series
@@ -95,6 +104,8 @@ class BlockFlow final : public Flow {
   double c0_ = 0.0;
   std::vector<std::complex<double>> hom_, P0_, P1_;
   std::vector<double> sig1_, sig1mag_, out_fold_, pot_fold_, ytail_;
+  std::vector<double> cluster_out_, cluster_pot_;  // the folded fast clusters' bounds, per function
+  bool fold_clusters(double h);  // decides this step's folds; false: the step must be shorter
   Eigen::MatrixXd Ymag_;  // (kMaxOrder + 1) x nw: magnitudes summed into each output coefficient
   void blocks_order(int m);  // f's coefficient m and the outputs' from it
   void potentials_order(int m);

@@ -7,6 +7,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -139,7 +140,41 @@ PiecewiseLinear random_signal(std::mt19937& rng, int channels, int pieces, doubl
   return p;
 }
 
+// The double integrator behind a double actuator pole at -pole: a fast Jordan block.
+System fast_double_pole(double pole) {
+  System s = double_integrator(1.0);
+  s.A = (Eigen::MatrixXd(4, 4) << 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -pole, pole, 0, 0, 0, -pole).finished();
+  s.B = (Eigen::MatrixXd(4, 1) << 0, 0, 0, pole).finished();
+  s.C = (Eigen::MatrixXd(1, 4) << 1, 1, 0, 0).finished();
+  return s;
+}
+
 }  // namespace
+
+TEST(BlockFlow, FastJordanBlocksFoldOnceDecayed) {
+  // The double pole at -1e4 and -1e5 (affordable on the Taylor path): the same spikes, the
+  // same final state, in about 50 steps per spike (the short steps after each kick until the
+  // cluster has decayed) instead of 1.4e3 and 1.4e4.
+  for (double pole : {1e4, 1e5}) {
+    const System s = fast_double_pole(pole);
+    const Eigen::VectorXd x0 = (Eigen::VectorXd(4) << 1.0, 0.0, 0.0, 0.0).finished();
+    Simulator a(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Taylor));
+    Simulator b(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Auto));
+    ASSERT_TRUE(b.flow().method() == FlowMethod::Block) << pole;
+    a.advance_to(1.0);
+    b.advance_to(1.0);
+    ASSERT_GE(a.spikes().size(), 6u);
+    ASSERT_EQ(a.spikes().size(), b.spikes().size()) << pole;
+    for (std::size_t i = 0; i < a.spikes().size(); ++i) {
+      EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << pole << " " << i;
+      EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << pole << " " << i;
+    }
+    EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-10) << pole;
+    EXPECT_LT(b.steps() * 20, a.steps()) << pole << ": " << b.steps() << " vs " << a.steps();
+    std::printf("double pole %g: %lld steps on the block path, %lld on the Taylor path, %zu spikes\n", pole,
+                b.steps(), a.steps(), b.spikes().size());
+  }
+}
 
 TEST(BlockFlow, ClosedFormMatchesTheMatrixExponential) {
   // A double integrator behind the pole -2e4, beside a fast damped pair -3e4 +- 5e4 i and a
@@ -279,18 +314,18 @@ TEST(BlockFlow, WhereAutoTakesIt) {
   EXPECT_TRUE(make_flow(near, FlowMethod::Modal)->method() == FlowMethod::Modal);
   EXPECT_TRUE(make_flow(near, FlowMethod::Auto, &declined)->method() == FlowMethod::Block);
   EXPECT_EQ(declined.reason, RefusalReason::IllConditioned) << declined.detail;
-  // A double pole far out (a fast Jordan block) is kept in the block flow's series, whose
-  // step it then sets: exact, but Auto keeps the Taylor flow and says why.
-  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(4, 4);
-  F << 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -1e5, 1e5, 0, 0, 0, -1e5;
-  System fast_jordan = double_integrator(1.0);
-  fast_jordan.A = F;
-  fast_jordan.B = (Eigen::MatrixXd(4, 1) << 0, 0, 0, 1e5).finished();
-  fast_jordan.C = (Eigen::MatrixXd(1, 4) << 1, 1, 0, 0).finished();
-  EXPECT_TRUE(make_flow(fast_jordan, FlowMethod::Auto, &declined)->method() == FlowMethod::Taylor);
+  // A double pole far out (a fast Jordan block): folded once decayed, the block flow; with a
+  // disturbance it stays in the series and sets the step: exact, but Auto keeps the Taylor
+  // flow and says why.
+  const System fast_jordan = fast_double_pole(1e5);
+  EXPECT_TRUE(make_flow(fast_jordan, FlowMethod::Auto, &declined)->method() == FlowMethod::Block);
+  System disturbed = fast_jordan;
+  disturbed.E = Eigen::MatrixXd::Ones(4, 1);
+  disturbed.disturbance.times = Eigen::VectorXd::Zero(1);
+  disturbed.disturbance.values = Eigen::MatrixXd::Constant(1, 1, 0.3);
+  EXPECT_TRUE(make_flow(disturbed, FlowMethod::Auto, &declined)->method() == FlowMethod::Taylor);
   EXPECT_NE(declined.detail.find("fast cluster"), std::string::npos) << declined.detail;
-  const auto forced = make_flow(fast_jordan, FlowMethod::Block);
-  EXPECT_LT(forced->max_step(), 1e-4);
+  EXPECT_LT(make_flow(disturbed, FlowMethod::Block)->max_step(), 1e-4);
   // A Jordan block of 40 equal filters is one cluster: no cheaper than the Taylor series.
   System chain = double_integrator(1.0);
   chain.A = -Eigen::MatrixXd::Identity(40, 40);
