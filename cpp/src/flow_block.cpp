@@ -23,6 +23,12 @@ double inf_norm_rows(const Eigen::MatrixXd& M) {
   return M.size() ? M.cwiseAbs().rowwise().sum().maxCoeff() : 0.0;
 }
 
+// A fast cluster is folded once decayed only when it is this many times faster than every other
+// rate of the loop: the chain of four equal filters at -5 beside modes at -1 and -2
+// (tools/plants.py, 5x faster) would take 56 steps instead of 137 on the Taylor path in the
+// same time; a double pole at -1e4 behind a double integrator is 600x faster.
+constexpr double kFoldGain = 100.0;
+
 // How fast a block is for the step: the rate of a real or complex mode (its closed form is
 // exact at any step), the norm of a cluster's matrix (its series needs h ||A_b||_inf <= 1).
 double speed(const Block& b) { return b.kind == BlockKind::Cluster ? inf_norm_rows(b.matrix) : b.rate; }
@@ -87,6 +93,13 @@ BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, 
   for (std::size_t k = nfast; clusters_ok && k < nall; ++k) {
     const Block& b = blocks[order[k]];
     if (b.kind != BlockKind::Cluster) continue;
+    // Folding costs the short steps of some 50 time constants after each kick: it pays only
+    // against a cluster kFoldGain times faster than every other rate of the loop.
+    const double rest = std::max(mu_max, k + 1 < order.size() ? speed(blocks[order[k + 1]]) : 0.0);
+    if (!(speed(b) >= kFoldGain * rest)) {
+      clusters_ok = false;
+      break;
+    }
     const double c = b.matrix.trace() / static_cast<double>(b.size);
     bool done = false;
     for (int e = 0; e <= 20 && !done; ++e) {
