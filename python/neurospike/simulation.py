@@ -353,11 +353,12 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         whole, no eigenvector basis needed), slow blocks as Taylor series of their own
         matrices, fast real and complex modes in closed form as on the modal path; exact on
         every plant whose block basis is conditioned below 1e4 (ValueError otherwise). A fast
-        Jordan block or cluster stays in the series and sets the step. Disturbance and noise
-        are taken on every path. "auto" takes "modal" where it applies and pays (n >= 32, or
-        fast modes that make the steps 4x longer) and its cond(V) is below 1e3, "block" where
-        the modal path refuses the plant or cond(V) is above 1e3 and "block" pays, else
-        "taylor";
+        Jordan block or cluster takes short steps after each kick until it has decayed below
+        the rounding of the event functions (with a disturbance, every step). Disturbance and
+        noise are taken on every path. "auto" takes "modal" where it applies and pays
+        (n >= 32, or fast modes that make the steps 4x longer) and its cond(V) is below 1e3,
+        "block" where the modal path refuses the plant or cond(V) is above 1e3 and "block"
+        pays, else "taylor";
         :attr:`Simulator.flow` and ``SimulationResult.flow`` tell which (the result's
         ``sample`` uses that same method), :attr:`Simulator.flow_declined` why not the other.
 

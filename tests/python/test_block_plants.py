@@ -39,6 +39,13 @@ def double_integrator_fast_pair(a=1e4, w=3e4):
     return ns.Plant(A, [[0.0], [0.0], [0.0], [(a * a + w * w) / w]], [[1.0, 1.0, 0.0, 0.0]])
 
 
+def double_integrator_double_pole(pole):
+    """The double integrator behind a double actuator pole at -pole (unit DC gain): a Jordan
+    block at 0 beside a fast Jordan block."""
+    A = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, -pole, pole], [0.0, 0.0, 0.0, -pole]]
+    return ns.Plant(A, [[0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0]])
+
+
 def near_defective(sep):
     """Eigenvalues -1 and -1 - sep of a triangular A: cond(V) about 2 / sep."""
     return ns.Plant([[-1.0, 1.0], [0.0, -1.0 - sep]], [[0.0], [1.0]], [[1.0, 0.0]])
@@ -104,6 +111,8 @@ CASES = {
     # the Taylor path needs about 1e5 steps per spike here: 6 spikes are enough
     "double_integrator_1e6": (double_integrator(1e6), PAIR, [1.0, 0.0, 0.0], 1.0, "auto", 6),
     "double_integrator_fast_pair": (double_integrator_fast_pair(), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
+    "double_pole_1e5": (double_integrator_double_pole(1e5), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
+    "double_pole_1e6": (double_integrator_double_pole(1e6), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "near_defective_3e-4_modal": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
     "near_defective_3e-4_taylor": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
     "near_defective_5e-4_modal": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
@@ -133,6 +142,9 @@ OVERSHOOT_XFAIL = {
                                   "potentials 2.2e-12 x delta above the threshold"),
     "near_defective_5e-4_modal": ("res.sample() on the modal path of a near-defective pair reads "
                                   "potentials 2.4e-12 x delta above the threshold"),
+    "double_pole_1e6": ("res.sample() on the block path behind a double pole at -1e6 reads potentials "
+                        "1.9e-15 x delta above the threshold just before a spike (the rounding of delta "
+                        "is 1.8e-15 x delta; behind -1e5: 0)"),
     "spring_chain_1e6_block": ("res.sample() on the block path of the spring chain reads potentials "
                                "1.1e-14 x delta above the threshold just before a spike (the modal path: "
                                "6.9e-16; sampled at 22 times inside the run both are off the oracle by about "
@@ -182,6 +194,7 @@ def test_the_flows_taken():
         assert sim.flow == "block"
         assert sim.flow_declined.startswith(("defective", "ill-conditioned")), sim.flow_declined
     assert flows["double_integrator_fast_pair"].flow == "block"
+    assert flows["double_pole_1e5"].flow == flows["double_pole_1e6"].flow == "block"
     assert flows["near_defective_3e-4_modal"].flow == flows["near_defective_5e-4_modal"].flow == "modal"
     assert flows["spring_chain_1e6"].flow == "modal"
     assert all(flows[name].flow == "block" for name in CASES if name.endswith("_block"))
