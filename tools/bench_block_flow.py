@@ -3,7 +3,8 @@
 applies), side by side in one run: steps per spike (exact counts) and time per spike (median
 of interleaved repeats, so that load on the machine falls on every method alike).
 
-Plants: the double integrator behind an actuator pole (a Jordan block: no modal path), the
+Plants: the double integrator behind an actuator pole (a Jordan block: no modal path) or a
+double pole (a fast Jordan block, folded once it has decayed), the
 near-defective pair -1, -1 - 3e-4 behind a fast pole (the modal path exact to cond(V) ulps
 only), the spring chain behind -1e6 and tools/plants.py's stiff_1e6 (diagonalisable: the
 modal path's home), and the published plants with Jordan blocks (vehicle platoon, spacecraft
@@ -35,6 +36,11 @@ def double_integrator(pole: float):
     return ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 1.0, 0.0]]), [PAIR], [1.0, 0.0, 0.0], 1.0
 
 
+def double_pole(pole: float):
+    A = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, -pole, pole], [0.0, 0.0, 0.0, -pole]]
+    return ns.Plant(A, [[0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0]]), [PAIR], [1.0, 0.0, 0.0, 0.0], 1.0
+
+
 def near_defective(pole: float):
     A = [[-1.0, 1.0, 0.3], [0.0, -1.0 - 3e-4, 1.0], [0.0, 0.0, -pole]]
     return (ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 0.0, 0.0]]), [ns.NeuronPair(alpha=0.2, mu=0.5, delta=0.04)],
@@ -52,6 +58,8 @@ CASES = {
     "double integrator, pole -1e3": lambda: double_integrator(1e3),
     "double integrator, pole -1e4": lambda: double_integrator(1e4),
     "double integrator, pole -1e6": lambda: double_integrator(1e6),
+    "double integrator, double pole -1e5": lambda: double_pole(1e5),
+    "double integrator, double pole -1e6": lambda: double_pole(1e6),
     "near-defective pair, pole -1e4": lambda: near_defective(1e4),
     "spring chain, pole -1e6": lambda: spring_chain(1e6),
     "stiff_1e6 (gallery)": plants.GALLERY["stiff_1e6"],
