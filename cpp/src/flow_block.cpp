@@ -326,7 +326,8 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
       zero_order_[wi] = -1;
       // A zero at the start is divided out of a polynomial, which the exponentials are not:
       // a step short enough to carry every block in the series.
-      if (count > 0) shorter_ = std::min(shorter_, 1.0 / max_norm_);
+      // (Just below 1 / max_norm_: h max_norm_ must not round above 1 on the shorter step.)
+      if (count > 0) shorter_ = std::min(shorter_, std::nextafter(1.0 / max_norm_, 0.0));
     }
   }
   if (shorter_ < h) return;
@@ -379,7 +380,7 @@ bool BlockFlow::fold_clusters(double h) {
     }
     if (!negligible) {
       // Until it has decayed, the cluster is carried by the series of steps it allows.
-      shorter_ = std::min(shorter_, 1.0 / part.norm);
+      shorter_ = std::min(shorter_, std::nextafter(1.0 / part.norm, 0.0));
       continue;
     }
     exp_part_[i] = 1;
