@@ -28,6 +28,7 @@ add_library(neurospike_core STATIC
   cpp/src/flow_taylor.cpp
   cpp/src/flow_modal.cpp
   cpp/src/flow_block.cpp
+  cpp/src/flow_block_setup.cpp
   cpp/src/modal.cpp
   cpp/src/monitor.cpp
   cpp/src/blocks.cpp

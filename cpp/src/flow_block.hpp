@@ -1,5 +1,6 @@
 // The block flow: the plant's decoupled blocks, each on its own (FlowMethod::Block). Private
-// to the engine (flow_block.cpp and the METHODS table in flow.cpp).
+// to the engine (flow_block.cpp, its set-up in flow_block_setup.cpp, and the METHODS table in
+// flow.cpp).
 #pragma once
 
 #include "neurospike/blocks.hpp"

@@ -1,0 +1,242 @@
+// The block flow's set-up (see flow_block.hpp): which blocks are fast, the fast pairs' real
+// bases and the fast clusters' scalings, and everything the steps of flow_block.cpp read.
+#include "flow_block.hpp"
+
+#include "neurospike/modal.hpp"
+
+#include "flow_rules.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+
+namespace neurospike {
+
+using namespace flow_rules;
+
+namespace {
+
+double inf_norm_rows(const Eigen::MatrixXd& M) {
+  return M.size() ? M.cwiseAbs().rowwise().sum().maxCoeff() : 0.0;
+}
+
+// A fast cluster is folded once decayed only when it is this many times faster than every other
+// rate of the loop: the chain of four equal filters at -5 beside modes at -1 and -2
+// (tools/plants.py, 5x faster) would take 56 steps instead of 137 on the Taylor path in the
+// same time; a double pole at -1e4 behind a double integrator is 600x faster.
+constexpr double kFoldGain = 100.0;
+
+// How fast a block is for the step: the rate of a real or complex mode (its closed form is
+// exact at any step), the norm of a cluster's matrix (its series needs h ||A_b||_inf <= 1).
+double speed(const Block& b) { return b.kind == BlockKind::Cluster ? inf_norm_rows(b.matrix) : b.rate; }
+
+// How many blocks, taken by decreasing speed, decay at least kFastGap times faster than any
+// rate left (the other blocks and the leaks), as modal.hpp's fast_modes; `clusters` lets a
+// cluster be one of them.
+std::size_t fast_prefix(const std::vector<Block>& blocks, const std::vector<std::size_t>& order, double mu_max,
+                        bool clusters) {
+  std::size_t nfast = 0;
+  double worst = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 1; k <= order.size(); ++k) {
+    const Block& b = blocks[order[k - 1]];
+    if (!clusters && b.kind == BlockKind::Cluster) break;
+    worst = std::max(worst, b.max_real);
+    const double rest = std::max(mu_max, k < order.size() ? speed(blocks[order[k]]) : 0.0);
+    if (worst <= -kFastGap * rest && worst < 0.0) nfast = k;
+  }
+  return nfast;
+}
+
+// A real pair's basis W = [Re v, Im v] (v its eigenvector for alpha + i beta, beta > 0), with
+// ||W||_1 = 1: W^-1 M W = [[alpha, beta], [-beta, alpha]].
+void pair_basis(const Eigen::MatrixXd& M, Eigen::Matrix2d& W, double& alpha, double& beta) {
+  alpha = 0.5 * (M(0, 0) + M(1, 1));
+  const double half = 0.5 * (M(0, 0) - M(1, 1));
+  beta = std::sqrt(std::max(-(half * half + M(0, 1) * M(1, 0)), 0.0));
+  W << M(0, 1), 0.0, alpha - M(0, 0), beta;
+  W /= W.cwiseAbs().colwise().sum().maxCoeff();
+}
+
+// A fast cluster A_b = c I + N decays as e^{(c + ||N||) t} at least: the diagonal scaling s by
+// powers of two (exact) that shrinks the couplings above its diagonal until ||N||_inf <= |c| / 2,
+// its cost in condition `cond` (at most 1e3) and the rate `decay` = |c| - ||N||_inf it gives;
+// false where none does.
+bool cluster_scaling(const Block& b, Eigen::VectorXd& s, double& decay, double& cond) {
+  const double c = b.matrix.trace() / static_cast<double>(b.size);
+  for (int e = 0; e <= 20 && c < 0.0; ++e) {
+    cond = std::pow(std::ldexp(1.0, e), static_cast<double>(b.size - 1));
+    if (cond > 1e3) break;
+    s.resize(b.size);
+    for (Eigen::Index i = 0; i < b.size; ++i) s[i] = std::ldexp(1.0, -e * static_cast<int>(i));
+    Eigen::MatrixXd N = s.cwiseInverse().asDiagonal() * b.matrix * s.asDiagonal();
+    N.diagonal().array() -= c;
+    const double nn = inf_norm_rows(N);
+    if (nn <= 0.5 * -c) {
+      decay = -c - nn;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+std::unique_ptr<Flow> BlockFlow::make(const System& system, Refusal& why) {
+  BlockDecomposition d = block_decomposition(system.A);
+  if (d.info != BlockInfo::Success) {
+    why = {d.info == BlockInfo::IllConditioned ? RefusalReason::IllConditioned : RefusalReason::DecompositionFailed,
+           std::string("block decomposition: ") + to_string(d.info) + (d.message.empty() ? "" : ", " + d.message)};
+    return nullptr;
+  }
+  auto flow = std::make_unique<BlockFlow>(system, std::move(d));
+  const double limit = BlockOptions{}.max_condition;
+  if (!(flow->condition() <= limit)) {
+    std::ostringstream s;
+    s << "the fast complex pairs' real bases raise the blocks' condition to " << flow->condition() << " > " << limit;
+    why = {RefusalReason::IllConditioned, s.str()};
+    return nullptr;
+  }
+  return flow;
+}
+
+BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, FlowMethod::Block) {
+  double mu_max = 0.0;
+  for (double m : mu_) mu_max = std::max(mu_max, m);
+  const std::vector<Block>& blocks = d.blocks;
+  std::vector<std::size_t> order(blocks.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return speed(blocks[a]) > speed(blocks[b]); });
+  const std::size_t nfast = fast_prefix(blocks, order, mu_max, false);
+  const std::size_t nall = fast_prefix(blocks, order, mu_max, true);
+  X_ = std::move(d.X);
+  Xinv_ = std::move(d.Xinv);
+  double worst_w = 1.0;  // the largest cond_1 of a fast pair's real basis or a cluster's scaling
+  // Fast clusters are folded once decayed (see cluster_scaling). With a disturbance (no
+  // particular solution of a cluster here) or where that fails, they stay in the series and set
+  // the step.
+  std::vector<double> decay(blocks.size(), 0.0);
+  std::vector<Eigen::VectorXd> scaling(blocks.size());
+  bool clusters_ok = nall > nfast && !(signals_ && !sys_->disturbance.empty());
+  for (std::size_t k = nfast; clusters_ok && k < nall; ++k) {
+    const Block& b = blocks[order[k]];
+    if (b.kind != BlockKind::Cluster) continue;
+    // Folding costs the short steps of some 50 time constants after each kick: it pays only
+    // against a cluster kFoldGain times faster than every other rate of the loop.
+    const double rest = std::max(mu_max, k + 1 < order.size() ? speed(blocks[order[k + 1]]) : 0.0);
+    if (!(speed(b) >= kFoldGain * rest)) {
+      clusters_ok = false;
+      break;
+    }
+    double cond = 1.0;
+    clusters_ok = cluster_scaling(b, scaling[order[k]], decay[order[k]], cond);
+    worst_w = std::max(worst_w, cond);
+  }
+  const std::size_t taken = clusters_ok ? nall : nfast;
+  fast_cluster_ = nall > taken;
+  std::vector<char> fast(blocks.size(), 0);
+  for (std::size_t k = 0; k < taken; ++k) fast[order[k]] = 1;
+  double slow = mu_max;
+  max_norm_ = 0.0;
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    const Block& b = blocks[i];
+    Part part;
+    part.offset = b.offset;
+    part.size = b.size;
+    part.mat = mats_.size();
+    Eigen::MatrixXd M = b.matrix;
+    if (fast[i] && b.kind == BlockKind::Cluster) {
+      const Eigen::VectorXd& s = scaling[i];
+      M = s.cwiseInverse().asDiagonal() * M * s.asDiagonal();
+      X_.middleCols(b.offset, b.size) = X_.middleCols(b.offset, b.size) * s.asDiagonal();
+      Xinv_.middleRows(b.offset, b.size) = s.cwiseInverse().asDiagonal() * Xinv_.middleRows(b.offset, b.size);
+      part.cluster = true;
+      part.decay = decay[i];
+      folds_ = true;
+    } else if (fast[i]) {
+      FastMode md;
+      md.col = b.offset;
+      md.pair = b.size == 2;
+      if (md.pair) {
+        // In its real basis the pair's block is [[alpha, beta], [-beta, alpha]]: phi = f_a + i f_b,
+        // phi' = (alpha - i beta) phi.
+        double alpha = 0.0, beta = 0.0;
+        Eigen::Matrix2d W;
+        pair_basis(M, W, alpha, beta);
+        const Eigen::Matrix2d Winv = W.inverse();
+        worst_w = std::max(worst_w, Winv.cwiseAbs().colwise().sum().maxCoeff());
+        X_.middleCols(b.offset, 2) = X_.middleCols(b.offset, 2) * W;
+        Xinv_.middleRows(b.offset, 2) = Winv * Xinv_.middleRows(b.offset, 2);
+        M << alpha, beta, -beta, alpha;
+        md.lambda = {alpha, -beta};
+      } else {
+        md.lambda = {M(0, 0), 0.0};
+      }
+      part.mode = static_cast<int>(modes_.size());
+      md.norm = inf_norm_rows(M);
+      modes_.push_back(md);
+    }
+    part.norm = inf_norm_rows(M);
+    max_norm_ = std::max(max_norm_, part.norm);
+    if (!fast[i]) slow = std::max(slow, part.norm);
+    for (Eigen::Index r = 0; r < b.size; ++r)
+      for (Eigen::Index c = 0; c < b.size; ++c) mats_.push_back(M(r, c));
+    parts_.push_back(part);
+    series_cost_ += static_cast<double>(b.size) * static_cast<double>(b.size);
+  }
+  condition_ = d.condition * worst_w;
+  max_step_ = slow > 0.0 ? 1.0 / slow : std::numeric_limits<double>::infinity();
+
+  const std::size_t nm = modes_.size();
+  for (Eigen::Index k = 0; k < K_pairs_; ++k)
+    for (int l = 0; l < 2; ++l) delta_.push_back(sys_->pairs[static_cast<std::size_t>(k)].delta[l]);
+  drive_.assign(static_cast<std::size_t>(2 * K_pairs_), 0.0);
+  Eigen::MatrixXd Cw(nw_, n_);
+  for (Eigen::Index w = 0; w < nw_; ++w) Cw.row(w) = sys_->C.row(watched_[static_cast<std::size_t>(w)]);
+  Cf_ = Cw * X_;
+  Cf_abs_ = Cf_.cwiseAbs();
+  // y_w = Cf_w f: a pair's columns (a, b) carry phi = f_a + i f_b, r_a f_a + r_b f_b = Re((r_a - i r_b) phi).
+  Cm_.resize(nw_, static_cast<Eigen::Index>(nm));
+  for (Eigen::Index w = 0; w < nw_; ++w)
+    for (std::size_t j = 0; j < nm; ++j) {
+      const FastMode& md = modes_[j];
+      Cm_(w, static_cast<Eigen::Index>(j)) = {Cf_(w, md.col), md.pair ? -Cf_(w, md.col + 1) : 0.0};
+    }
+  const Eigen::Index P = 2 * K_pairs_;
+  Gq_.resize(P, static_cast<Eigen::Index>(nm));
+  for (Eigen::Index q = 0; q < P; ++q)
+    for (std::size_t j = 0; j < nm; ++j)
+      Gq_(q, static_cast<Eigen::Index>(j)) = Cm_(src_[static_cast<std::size_t>(q)], static_cast<Eigen::Index>(j)) /
+                                             (modes_[j].lambda + mu_[static_cast<std::size_t>(q)]);
+  XinvB_ = Xinv_ * sys_->B;
+  forced_ = signals_ && !sys_->disturbance.empty();
+  if (forced_) XinvE_ = Xinv_ * sys_->E;
+  e0_ = Eigen::VectorXd::Zero(n_);
+  e1_ = Eigen::VectorXd::Zero(n_);
+  v0_ = Eigen::VectorXd::Zero(system.disturbance.channels());
+  v1_ = Eigen::VectorXd::Zero(system.disturbance.channels());
+  G_.setZero(n_, kMaxOrder + 1);
+  U_.setZero(n_, kMaxOrder + 1);
+  f0_.setZero(n_);
+  f_end_.setZero(n_);
+  f_eval_.setZero(n_);
+  phi_eval_.assign(nm, 0.0);
+  exp_.assign(nm, 0);
+  exp_part_.assign(parts_.size(), 0);
+  hom_.assign(nm, 0.0);
+  P0_.assign(nm, 0.0);
+  P1_.assign(nm, 0.0);
+  reserve_terms(nm);
+  sig1_.assign(static_cast<std::size_t>(nw_), 0.0);
+  sig1mag_.assign(static_cast<std::size_t>(nw_), 0.0);
+  out_fold_.assign(static_cast<std::size_t>(nw_), 0.0);
+  ytail_.assign(static_cast<std::size_t>(nw_), 0.0);
+  pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
+  cluster_out_.assign(static_cast<std::size_t>(nw_), 0.0);
+  cluster_pot_.assign(static_cast<std::size_t>(P), 0.0);
+  Ymag_.setZero(kMaxOrder + 1, nw_);
+  set_piece(0.0);
+}
+
+}  // namespace neurospike
