@@ -231,13 +231,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _print_summary(out_console, sc.name, summary, _theorem_rows(sc) + [("output", n) for n in notes])
     if args.serve and not interrupted:
         web = next(n for n in notes if n.startswith("web viewer"))
-        err_console.print(f"Serving the recording, {web} -- press Ctrl-C to stop", highlight=False, soft_wrap=True)
 
         def _stop(*_):
             raise KeyboardInterrupt
 
+        # The handler is in place before the line that tells a caller it may stop the server.
         old_term = signal.signal(signal.SIGTERM, _stop)
         try:
+            err_console.print(f"Serving the recording, {web} -- press Ctrl-C to stop", highlight=False, soft_wrap=True)
             while True:
                 time.sleep(3600)
         except KeyboardInterrupt:
