@@ -160,7 +160,7 @@ def bound_is_exact(run: Run) -> bool:
     return int(np.size(run.initial_state)) == 1 and getattr(run, "disturbance", None) is None
 
 
-def ultimate_bound(run: Run, window: tuple[float, float]) -> np.ndarray:
+def ultimate_bound(run: Run, window: tuple[float, float], *, turning_points: bool = True) -> np.ndarray:
     """max ``|x_i|`` over ``window`` (per state; NaN for an empty window): the steady-state
     "ultimate bound" of the paper.
 
@@ -170,6 +170,10 @@ def ultimate_bound(run: Run, window: tuple[float, float]) -> np.ndarray:
     over the window and the turning points of each state between them (where ``x_i'``
     changes sign), located on the exact arc: the sup over the window to rounding, for flows
     that turn at most once between two samples.
+
+    ``turning_points=False`` skips the turning points: the maximum over the arc's points and the
+    samples only, a lower bound of the sup that costs one call of the sampler (what
+    :func:`regime` compares quarter to quarter).
 
     A run without an event log has only the engine's running maximum (jump sides and the
     ends of its steps), over ``t >= metrics["window_start"]``: that window, and no other,
@@ -191,29 +195,39 @@ def ultimate_bound(run: Run, window: tuple[float, float]) -> np.ndarray:
         grid = np.linspace(t0, t1, BOUND_SAMPLES)
         sampled = run.sample(grid).states
         bound = np.maximum(bound, np.abs(sampled).max(axis=1))
-        bound = np.maximum(bound, _turning_points(run, grid, sampled))
+        if turning_points:
+            bound = np.maximum(bound, _turning_points(run, grid, sampled, bound))
     return bound
 
 
-# Bisections of a turning point: its bracket shrinks to 2^-40 of the sampling step, so that the
-# value there is the maximum to rounding (the error is quadratic in the distance to it).
-_TURNING_STEPS = 40
+# Bisections of a turning point: its bracket shrinks to 2^-26 of the sampling step h, so that the
+# value there is the maximum to rounding: the error is quadratic in the distance to it, at most
+# |x''| (2^-26 h)^2 / 2 = 2^-53 |x''| h^2, an ulp of the state's change over one sampling step.
+_TURNING_STEPS = 26
 
 
-def _rates(run: Run, t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """x' = A x + E v(t) at the times ``t`` (n, T)."""
-    d = run.plant.A @ x
+def _rates(run: Run, t: np.ndarray, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """x' = A x + E v(t) at the times ``t`` (n, T); with ``rows``, only ``x_rows[j]'`` at ``t[j]``
+    (one state per time, (T,))."""
+    A = run.plant.A
     v = getattr(run, "disturbance", None)
-    if v is not None:
-        E = getattr(run, "disturbance_matrix", None)
-        d = d + (run.plant.B if E is None else E) @ np.asarray(v(t)).T
-    return d
+    E = None if v is None else (run.plant.B if getattr(run, "disturbance_matrix", None) is None
+                                else run.disturbance_matrix)
+    if rows is None:
+        d = A @ x
+        return d if v is None else d + E @ np.asarray(v(t)).T
+    d = np.einsum("ji,ij->j", A[rows], x)
+    return d if v is None else d + np.einsum("ji,ji->j", E[rows], np.asarray(v(t)).reshape(len(t), -1))
 
 
-def _turning_points(run: Run, grid: np.ndarray, states: np.ndarray) -> np.ndarray:
+def _turning_points(run: Run, grid: np.ndarray, states: np.ndarray, floor: np.ndarray) -> np.ndarray:
     """The largest ``|x_i|`` at the turning points of each state between consecutive samples
     (where ``x_i'`` changes sign with no jump between them), located by bisection on the exact
-    arc: the same figure the engine keeps for its window (``FlowMaxima``), from the record."""
+    arc: the same figure the engine keeps for its window (``FlowMaxima``), from the record.
+    ``floor`` is the bound already known per state (from the arc's points and the samples).
+
+    Every state's brackets are bisected together, so that each bisection step is one call of
+    the sampler whatever the number of states."""
     n = states.shape[0]
     best = np.zeros(n)
     if grid.size < 2:
@@ -222,18 +236,29 @@ def _turning_points(run: Run, grid: np.ndarray, states: np.ndarray) -> np.ndarra
     spikes = np.asarray(run.spikes.time, dtype=float)
     # no jump in (grid[k], grid[k + 1]]: the flow between the two samples is one flow
     jumps_between = np.searchsorted(spikes, grid[1:], side="right") - np.searchsorted(spikes, grid[:-1], side="right")
-    for i in range(n):
-        k = np.flatnonzero((np.sign(d[i, :-1]) * np.sign(d[i, 1:]) < 0) & (jumps_between == 0))
-        if not k.size:
-            continue
-        lo, hi, s_lo = grid[k].copy(), grid[k + 1].copy(), np.sign(d[i, k])
-        for _ in range(_TURNING_STEPS):
-            mid = 0.5 * (lo + hi)
-            x = run.sample(mid).states
-            best[i] = max(best[i], float(np.abs(x[i]).max()))
-            same = np.sign(_rates(run, mid, x)[i]) == s_lo
-            lo = np.where(same, mid, lo)
-            hi = np.where(same, hi, mid)
+    state, k = np.nonzero((np.sign(d[:, :-1]) * np.sign(d[:, 1:]) < 0) & (jumps_between == 0))
+    # Only a turning point that can exceed what the samples and the arc's points give its state
+    # is located: a parabola through the bracket's ends with their slopes rises above the
+    # higher end by at most h |d0| |d1| / (2 (|d0| + |d1|)); four times that is kept as the
+    # bracket's reach, so that the curvature may change fourfold across it.
+    d0, d1 = np.abs(d[state, k]), np.abs(d[state, k + 1])
+    h = grid[k + 1] - grid[k]
+    top = np.maximum(np.abs(states[state, k]), np.abs(states[state, k + 1]))
+    reach = top + 2.0 * h * d0 * d1 / (d0 + d1)
+    keep = reach >= np.maximum(floor, np.abs(states).max(axis=1))[state]
+    state, k = state[keep], k[keep]
+    if not k.size:
+        return best
+    lo, hi, s_lo = grid[k].copy(), grid[k + 1].copy(), np.sign(d[state, k])
+    for _ in range(_TURNING_STEPS):
+        mid = 0.5 * (lo + hi)
+        order = np.argsort(mid, kind="stable")  # the sampler reads sorted times
+        x = np.empty((n, mid.size))
+        x[:, order] = run.sample(mid[order]).states
+        np.maximum.at(best, state, np.abs(x[state, np.arange(mid.size)]))
+        same = np.sign(_rates(run, mid, x, rows=state)) == s_lo
+        lo = np.where(same, mid, lo)
+        hi = np.where(same, hi, mid)
     return best
 
 
@@ -278,7 +303,8 @@ def regime(run: Run) -> Regime:
 
     The run is cut into four quarters of ``[0, t_end]``. It is *diverging* when the engine
     stopped it for its size (``STATE_BOUND``, ``NON_FINITE``, ``DIVERGED``) or when ``max |x|_inf`` over each
-    of the last three quarters exceeds the previous one's by :data:`GROWTH`; it is *chattering*
+    of the last three quarters (over the arc's points and :data:`BOUND_SAMPLES` samples, see
+    :func:`ultimate_bound`) exceeds the previous one's by :data:`GROWTH`; it is *chattering*
     when its spikes come ever faster (the last quarter's shortest inter-spike time 1000 times
     below the second quarter's, or below ``1e-9 t_end``). Uses the event log when there is
     one; a run without it is judged on its termination alone.
@@ -290,7 +316,8 @@ def regime(run: Run) -> Regime:
     if not getattr(run, "recorded", True) or not t_end > 0:
         return Regime(False, False, "judged on termination only (no event log)")
     edges = np.linspace(0.0, t_end, 5)
-    env = [float(ultimate_bound(run, (edges[q], edges[q + 1])).max()) for q in range(1, 4)]
+    # growth by 1.2 per quarter does not need the turning points between samples
+    env = [float(ultimate_bound(run, (edges[q], edges[q + 1]), turning_points=False).max()) for q in range(1, 4)]
     diverging = all(b > GROWTH * a for a, b in zip(env, env[1:]))
     t = np.asarray(run.spikes.time, dtype=float)
     _, late = inter_spike_times(t, (edges[3], t_end))
