@@ -19,13 +19,17 @@ find_package(Threads REQUIRED)
 find_package(LAPACK REQUIRED)
 
 # The engine: a static, position-independent library with hidden symbols, linked both into
-# the Python module and into the C++ tests so that both exercise the same code.
-add_library(neurospike_core STATIC
+# the Python module and into the C++ tests so that both exercise the same code. The sources
+# the general-path switch changes (the flow kernels) are kept apart, so that the tests can link
+# a second engine with the general kernels without compiling the rest twice.
+set(NEUROSPIKE_KERNEL_SOURCES
+  cpp/src/flow.cpp
+  cpp/src/flow_taylor.cpp
+)
+set(NEUROSPIKE_SOURCES
   cpp/src/system.cpp
   cpp/src/balance.cpp
   cpp/src/roots.cpp
-  cpp/src/flow.cpp
-  cpp/src/flow_taylor.cpp
   cpp/src/flow_modal.cpp
   cpp/src/modal.cpp
   cpp/src/monitor.cpp
@@ -35,21 +39,29 @@ add_library(neurospike_core STATIC
   cpp/src/batch.cpp
   cpp/src/random_signal.cpp
 )
-target_include_directories(neurospike_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
-target_link_libraries(neurospike_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE LAPACK::LAPACK)
-set_target_properties(neurospike_core PROPERTIES
-  POSITION_INDEPENDENT_CODE ON
-  CXX_VISIBILITY_PRESET hidden
-  VISIBILITY_INLINES_HIDDEN ON)
-target_compile_options(neurospike_core PRIVATE -Wall -Wextra -Wconversion -Wshadow
-  $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
+
+function(neurospike_engine_target target)
+  target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
+  target_link_libraries(${target} PUBLIC Eigen3::Eigen Threads::Threads PRIVATE LAPACK::LAPACK)
+  set_target_properties(${target} PROPERTIES
+    POSITION_INDEPENDENT_CODE ON
+    CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wconversion -Wshadow
+    $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
+  if(NEUROSPIKE_SANITIZE)
+    target_compile_options(${target} PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer
+      -fno-sanitize-recover=all)
+    target_link_options(${target} PUBLIC -fsanitize=address,undefined)
+  endif()
+endfunction()
+
+add_library(neurospike_common OBJECT ${NEUROSPIKE_SOURCES})
+neurospike_engine_target(neurospike_common)
+add_library(neurospike_core STATIC ${NEUROSPIKE_KERNEL_SOURCES} $<TARGET_OBJECTS:neurospike_common>)
+neurospike_engine_target(neurospike_core)
 if(NEUROSPIKE_GENERAL_PATH)
   target_compile_definitions(neurospike_core PRIVATE NEUROSPIKE_GENERAL_PATH)
-endif()
-if(NEUROSPIKE_SANITIZE)
-  target_compile_options(neurospike_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer
-    -fno-sanitize-recover=all)
-  target_link_options(neurospike_core PUBLIC -fsanitize=address,undefined)
 endif()
 
 if(DEFINED SKBUILD)
@@ -70,7 +82,10 @@ if(DEFINED SKBUILD)
 elseif(NEUROSPIKE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
-  add_executable(neurospike_tests
+  # The tests are compiled once and linked twice: against the engine, and against the engine
+  # with the general flow kernels for every plant (the fused small-plant kernels must give the
+  # same bits, and the general ones must pass every test on their own).
+  add_library(neurospike_test_objects OBJECT
     tests/cpp/test_roots.cpp
     tests/cpp/test_flow.cpp
     tests/cpp/test_simulator.cpp
@@ -79,12 +94,20 @@ elseif(NEUROSPIKE_BUILD_TESTS)
     tests/cpp/test_modal.cpp
     tests/cpp/test_blocks.cpp
   )
+  target_link_libraries(neurospike_test_objects PRIVATE neurospike_core GTest::gtest)
+  target_compile_options(neurospike_test_objects PRIVATE -Wall -Wextra $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
+  add_library(neurospike_core_general STATIC ${NEUROSPIKE_KERNEL_SOURCES} $<TARGET_OBJECTS:neurospike_common>)
+  neurospike_engine_target(neurospike_core_general)
+  target_compile_definitions(neurospike_core_general PRIVATE NEUROSPIKE_GENERAL_PATH)
+  add_executable(neurospike_tests $<TARGET_OBJECTS:neurospike_test_objects>)
   target_link_libraries(neurospike_tests PRIVATE neurospike_core GTest::gtest GTest::gtest_main)
-  target_compile_options(neurospike_tests PRIVATE -Wall -Wextra $<$<BOOL:${NEUROSPIKE_WERROR}>:-Werror>)
+  add_executable(neurospike_tests_general $<TARGET_OBJECTS:neurospike_test_objects>)
+  target_link_libraries(neurospike_tests_general PRIVATE neurospike_core_general GTest::gtest GTest::gtest_main)
   # The set-up cost of the block decomposition against dgeev and the modal basis; a benchmark,
   # so built only on request: cmake --build build/ctest --target bench_blocks
   add_executable(bench_blocks EXCLUDE_FROM_ALL tools/bench_blocks.cpp)
   target_link_libraries(bench_blocks PRIVATE neurospike_core LAPACK::LAPACK)
   include(GoogleTest)
   gtest_discover_tests(neurospike_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(neurospike_tests_general DISCOVERY_TIMEOUT 60 TEST_PREFIX general_path.)
 endif()

@@ -10,16 +10,10 @@ jobs=$(nproc)
 # The venv's programs (rerun, neurospike) first: the viewer tests look them up on PATH.
 export PATH="$PWD/.venv/bin:$PATH"
 
-echo "== C++ tests (ctest)"
+echo "== C++ tests (ctest): the engine, and the engine on its general flow kernels alone"
 cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release -DNEUROSPIKE_WERROR=ON >/dev/null
 cmake --build build/ctest -j "$jobs"
-ctest --test-dir build/ctest --output-on-failure
-
-echo "== C++ tests on the general flow kernels only (NEUROSPIKE_GENERAL_PATH)"
-cmake -S . -B build/ctest-general -G Ninja -DCMAKE_BUILD_TYPE=Release -DNEUROSPIKE_WERROR=ON \
-  -DNEUROSPIKE_GENERAL_PATH=ON >/dev/null
-cmake --build build/ctest-general -j "$jobs"
-ctest --test-dir build/ctest-general --output-on-failure
+ctest --test-dir build/ctest --output-on-failure -j "$jobs"
 
 if [[ -x tools/sanitize.sh ]]; then
   echo "== C++ tests under ASan + UBSan"
