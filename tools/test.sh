@@ -33,5 +33,5 @@ echo "== documentation (sphinx, warnings as errors)"
 .venv/bin/python -m sphinx -E -W --keep-going -q -b html docs build/docs
 echo "documentation built: build/docs/index.html"
 
-echo "== Python tests (pytest)"
-.venv/bin/python -m pytest
+echo "== Python tests (pytest, one worker per core)"
+.venv/bin/python -m pytest -n auto
