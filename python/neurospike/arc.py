@@ -5,6 +5,7 @@
 * :func:`inter_spike_times` -- inter-spike times, overall and in a window (an interval
   belongs to the window when its later spike does, as the paper reads its 0.341 s).
 * :func:`ultimate_bound` -- max ``|x_i|`` over a window.
+* :func:`spike_rates` -- spikes per second over a window, per neuron and in total.
 * :func:`regime` -- whether the run settles, diverges or chatters (so that a diverging run is
   never reported with an "ultimate bound" as if it had settled).
 * :class:`Figures` and :func:`figures` -- the record of a run's headline figures, built from
@@ -29,7 +30,8 @@ from typing import Any, Protocol
 import numpy as np
 
 __all__ = ["HybridArc", "Run", "jump_sides", "hybrid_arc", "steady_window", "inter_spike_times", "ultimate_bound",
-           "bound_is_exact", "BOUND_SAMPLES", "Regime", "regime", "Figures", "figures", "no_data", "window_bound"]
+           "bound_is_exact", "BOUND_SAMPLES", "Regime", "regime", "Figures", "figures", "no_data", "window_bound",
+           "spike_rates"]
 
 # Exact samples of the flow per window, for plants where |x| need not be monotone on a flow.
 BOUND_SAMPLES = 2001
@@ -152,6 +154,28 @@ def inter_spike_times(spike_times: np.ndarray, window: tuple[float, float]) -> t
         return isi, isi
     later = t[1:]
     return isi, isi[(later >= window[0]) & (later <= window[1])]
+
+
+def spike_rates(spike_times: np.ndarray, pair: np.ndarray, neuron: np.ndarray, pairs: int,
+                window: tuple[float, float]) -> tuple[float, np.ndarray, int]:
+    """(total rate, per-neuron rates (pairs, 2), spikes counted): the spikes with
+    ``window[0] <= t <= window[1]`` (those :attr:`Figures.spikes_window` counts) divided by the
+    window's length, in spikes per second. NaN for an empty window (``t1 <= t0``).
+
+    The steady-state spike rate of a run is this over :func:`steady_window`, the window its
+    ultimate bound is taken over.
+    """
+    t0, t1 = float(window[0]), float(window[1])
+    t = np.asarray(spike_times, dtype=float).reshape(-1)
+    inside = (t >= t0) & (t <= t1)
+    count = int(np.count_nonzero(inside))
+    if not t1 > t0:
+        return math.nan, np.full((pairs, 2), math.nan), count
+    per = np.zeros((pairs, 2))
+    np.add.at(per, (np.asarray(pair, dtype=np.int64).reshape(-1)[inside],
+                    np.asarray(neuron, dtype=np.int64).reshape(-1)[inside] - 1), 1.0)
+    length = t1 - t0
+    return count / length, per / length, count
 
 
 def bound_is_exact(run: Run) -> bool:
@@ -341,6 +365,11 @@ class Figures:
         The steady-state window (:func:`steady_window`); ``window_end`` is at most ``t_end``.
     spikes_window : int or None
         Spikes in the window (None without an event log: the engine does not count them).
+    spike_rate : float
+        The steady-state spike rate: ``spikes_window / (window_end - window_start)``, in
+        spikes per second (:func:`spike_rates`; NaN without an event log or for an empty window).
+    spike_rate_per_neuron : tuple of (float, float)
+        The same per pair, (neuron 1, neuron 2): they sum to ``spike_rate``.
     ultimate_bound : float
         ``sup |x_i|`` of the exact arc over the window, maximised over the states
         (:func:`ultimate_bound`); NaN for an empty window. Only the largest state seen in it,
@@ -363,6 +392,8 @@ class Figures:
     window_start: float
     window_end: float
     spikes_window: int | None
+    spike_rate: float
+    spike_rate_per_neuron: tuple[tuple[float, float], ...]
     ultimate_bound: float
     min_isi: float
     min_isi_window: float
@@ -400,16 +431,20 @@ def figures(run: Run, window_start: float | None = None, window_end: float | Non
         ub = window_bound(float(m["max_abs_x_window"]), final_abs, t_end, t0)
     else:
         ub = float(ultimate_bound(run, window).max())
+    K = len(run.initial_potentials)
     if not recorded and m is not None:
         return Figures(spikes=int(m["spikes"]), termination=name, t_end=t_end, window_start=t0, window_end=t1,
-                       spikes_window=None, ultimate_bound=ub,
+                       spikes_window=None, spike_rate=math.nan,
+                       spike_rate_per_neuron=tuple((math.nan, math.nan) for _ in range(K)), ultimate_bound=ub,
                        min_isi=no_data(float(m["min_isi"])), min_isi_window=no_data(float(m["min_isi_window"])),
                        first_spike=math.nan, max_state=math.nan, regime=kind, diverging=reg.diverging,
                        chattering=reg.chattering)
     t = np.asarray(run.spikes.time, dtype=float)
     isi, isi_window = inter_spike_times(t, window)
+    rate, per, count = spike_rates(t, run.spikes.pair, run.spikes.neuron, K, window)
     return Figures(spikes=int(t.size), termination=name, t_end=t_end, window_start=t0, window_end=t1,
-                   spikes_window=int(np.sum((t >= t0) & (t <= t1))), ultimate_bound=ub,
+                   spikes_window=count, spike_rate=rate,
+                   spike_rate_per_neuron=tuple((float(a), float(b)) for a, b in per), ultimate_bound=ub,
                    min_isi=float(isi.min()) if isi.size else math.nan,
                    min_isi_window=float(isi_window.min()) if isi_window.size else math.nan,
                    first_spike=float(t[0]) if t.size else math.nan,

@@ -96,6 +96,9 @@ def _print_summary(console: Console, name: str, summary: dict, extra_rows: Seque
     tab.add_row("min inter-spike time (overall)", _fmt_num(summary["min_isi"], " s"))
     tab.add_row(f"min inter-spike time, t ∈ [{t0:g}, {t1:g}]",
                 _fmt_num(summary["min_isi_window"], " s") + f"  ({summary['spikes_window']} spikes)")
+    per = ", ".join(f"{a:.4g}/{b:.4g}" for a, b in summary["spike_rate_per_neuron"])
+    tab.add_row(f"spike rate, t ∈ [{t0:g}, {t1:g}]",
+                _fmt_num(summary["spike_rate"], " /s") + (f"  (neuron 1/2 per pair: {per})" if per else ""))
     for k, v in extra_rows:
         tab.add_row(k, v)
     console.print(tab)

@@ -2,7 +2,7 @@
 
     neurospike sweep SWEEP.toml [--workers N] [--scheduler ADDRESS | --local-cluster N] [--chunk-size N]
                                 [--out results.parquet|results.csv] [--plot map.png --x delta --y alpha
-                                --metric ultimate_bound] [--rho R] [--no-progress] [--json]
+                                --metric ultimate_bound] [--rho R] [--spike-rates] [--no-progress] [--json]
 
 SWEEP.toml is described in :mod:`neurospike.sweep.file`. Without ``--out`` the table is written
 to ``SWEEP.parquet`` (the TOML's base name, in the current directory). User errors print one
@@ -58,6 +58,8 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--metric", metavar="NAME", help="column to colour by (default: [plot].metric or ultimate_bound)")
     sp.add_argument("--rho", type=unit_float, metavar="R", help="rho of the Theorem 1 columns and the dashed line "
                     "of the map (default: best rho per row; the map's line: 0.5)")
+    sp.add_argument("--spike-rates", action="store_true", help="also tabulate the steady-state spike rates "
+                    "(spikes_window, spike_rate, pair{k}.spike_rate1/2; the engine keeps every row's spikes)")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=run_sweep)
@@ -140,7 +142,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         res = sweep(spec.base, spec.grid, workers=workers, client=client, chunk_size=chunk,
                     progress=(lambda done, total: bar.update(done, total=total)) if bar is not None else False,
-                    window_start=opts.get("window_start"), rho=rho, out=out if stream else None)
+                    window_start=opts.get("window_start"), rho=rho, out=out if stream else None,
+                    spike_rates=args.spike_rates)
     except KeyboardInterrupt as stop:  # the finished rows are written below, then exit 130
         if not hasattr(stop, "result"):
             raise

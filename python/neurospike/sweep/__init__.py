@@ -123,7 +123,7 @@ from . import columns
 from .grid import grid_columns, parameter_names, resolve, row_arguments, system_specs
 from .runner import connect_client, dask_threads, empty_outcome, local_client, slice_task
 from .stream import ParquetSink, SweepOutput
-from .table import THEORY_COLUMNS, assemble, theory_columns, theory_params
+from .table import THEORY_COLUMNS, assemble, rate_columns, theory_columns, theory_params
 
 __all__ = ["SweepBase", "SweepSpec", "SweepOutput", "sweep", "row_arguments", "local_client", "parameter_names", "load_sweep",
            "THEORY_COLUMNS"]
@@ -144,8 +144,8 @@ class _Plan:
 
     def __init__(self, b: SweepBase, names: list[str], cols: dict[str, np.ndarray], index: Any,
                  rho: float | None, keep: list[int], workers: int, size: int, remote: bool = False,
-                 flow: str = "auto") -> None:
-        self.remote, self.flow = remote, flow
+                 flow: str = "auto", rates: bool = False) -> None:
+        self.remote, self.flow, self.rates = remote, flow, rates
         self.b, self.names, self.cols, self.index, self.rho, self.keep = b, names, cols, index, rho, keep
         self.R = len(next(iter(cols.values())))
         self.workers = workers
@@ -160,20 +160,25 @@ class _Plan:
     def task(self, q: int) -> dict:
         lo, hi = self.bounds[q]
         res = self._resolved(lo, hi)
+        # spike rates count each row's spikes in its window: the engine keeps every row's train
+        keep = list(range(lo, hi)) if self.rates else self.keep
         if self.columns:
-            return columns.column_task(self.b, None if self.remote else self.system, res, 0, hi - lo, [k - lo for k in self.keep],
+            return columns.column_task(self.b, None if self.remote else self.system, res, 0, hi - lo, [k - lo for k in keep],
                                        self.workers, self.flow)
         specs, sys_index = system_specs(self.b, res)
         xi0 = None if self.b.initial_potentials is None else np.tile(self.b.initial_potentials, (hi - lo, 1, 1))
         common = dict(max_jumps=int(self.b.max_jumps), state_bound=float(self.b.state_bound), xi0=xi0,
                       workers=self.workers)
-        return dict(slice_task(common, res, specs, sys_index, 0, hi - lo, [k - lo for k in self.keep]), flow=self.flow)
+        return dict(slice_task(common, res, specs, sys_index, 0, hi - lo, [k - lo for k in keep]), flow=self.flow)
 
     def table(self, q: int, outcome: dict) -> Any:
         """The DataFrame of chunk ``q`` (events keyed by grid position)."""
         lo, hi = self.bounds[q]
         res = self._resolved(lo, hi)
         index = range(lo, hi) if isinstance(self.index, range) else self.index[lo:hi]
+        if self.rates:
+            outcome = dict(outcome, rates=rate_columns(len(self.b.pairs), res["window"], outcome))
+            outcome["events"] = {r: ev for r, ev in outcome["events"].items() if lo + int(r) in self.keep}
         df = assemble(self.b, self.names, {k: v[lo:hi] for k, v in self.cols.items()}, index, res, [outcome],
                       [(lo, hi)], theory_columns(self.b, res, self.rho))
         if isinstance(self.index, range):
@@ -249,7 +254,7 @@ def _run_dask(plan: _Plan, cl: Any, report: Any, emit: Callable[[int, dict], Non
 def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = None, chunk_size: int | None = None,
           progress: bool | Callable[[int, int], None] = False, keep_events: Sequence[int] = (),
           window_start: float | None = None, rho: float | None = None, out: str | os.PathLike | None = None,
-          flow: str = "auto") -> Any:
+          flow: str = "auto", spike_rates: bool = False) -> Any:
     """Run a parameter sweep or Monte Carlo set of runs and tabulate their metrics.
 
     Parameters
@@ -283,6 +288,12 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
         How every row computes its flows, as in :func:`neurospike.simulate`; the method each
         row took is its ``flow`` column. A row whose plant refuses a forced ``"modal"`` (a
         defective or ill-conditioned ``A``) is not run: the reason is in its ``error`` column.
+    spike_rates : bool, default False
+        Also tabulate ``spikes_window``, ``spike_rate`` and ``pair{k}.spike_rate1`` /
+        ``pair{k}.spike_rate2``: the steady-state spike rates of :func:`neurospike.arc.spike_rates`
+        over each row's window (the values ``summary()`` gives for the same run). The engine
+        then keeps every row's spike train to count it, which costs about as much again as
+        the runs of a short scalar sweep: hence off by default.
 
     Returns
     -------
@@ -329,11 +340,11 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
         if cl is None:
             size = chunk_size or (R if out is None else _STREAM_CHUNK)
             plan = _Plan(b, names, cols, index, rho, keep, 0 if workers is None else int(workers), size,
-                         flow=flow)
+                         flow=flow, rates=bool(spike_rates))
         else:
             size = chunk_size or max(1, math.ceil(R / (4 * dask_threads(cl))))
             plan = _Plan(b, names, cols, index, rho, keep, 1 if workers is None else int(workers), size,
-                         remote=True, flow=flow)
+                         remote=True, flow=flow, rates=bool(spike_rates))
     except BaseException:
         if owned:
             cl.close()

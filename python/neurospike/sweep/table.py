@@ -9,11 +9,11 @@ import pandas as pd
 
 from ..theory import formulas as _typed_formulas
 from ..theory.records import REL_TOL
-from ..arc import no_data, window_bound
+from ..arc import no_data, spike_rates, window_bound
 from ..engine import Termination
 from .base import NEURON_KEYS, SweepBase
 
-__all__ = ["THEORY_COLUMNS", "theory_applies", "theory_columns", "theory_params", "assemble"]
+__all__ = ["THEORY_COLUMNS", "theory_applies", "theory_columns", "theory_params", "assemble", "rate_columns"]
 
 _DIVERGED_FACTOR = 10.0
 _PANDAS_3 = int(pd.__version__.split(".")[0]) >= 3
@@ -78,6 +78,28 @@ def _leq(value: np.ndarray, bound: np.ndarray) -> np.ndarray:
     return value <= bound + REL_TOL * np.maximum(np.abs(value), np.abs(bound))
 
 
+def rate_columns(pairs: int, window: np.ndarray, outcome: dict) -> dict[str, Any]:
+    """``spikes_window``, ``spike_rate`` and ``pair{k}.spike_rate{l}`` of every row of a chunk
+    whose spike trains were all kept: :func:`neurospike.arc.spike_rates` over ``[window_start,
+    t_end]``, the window of the row's ultimate bound (NaN and <NA> where the row stopped before
+    it or was not run)."""
+    t_end = np.asarray(outcome["t_end"], dtype=float)
+    R = t_end.size
+    count = pd.array([pd.NA] * R, dtype="Int64")
+    total = np.full(R, np.nan)
+    per = np.full((R, pairs, 2), np.nan)
+    for r in range(R):
+        ev = outcome["events"].get(r)
+        if ev is None or not t_end[r] >= window[r]:
+            continue
+        total[r], per[r], count[r] = spike_rates(ev["time"], ev["pair"], ev["neuron"], pairs, (window[r], t_end[r]))
+    out: dict[str, Any] = {"spikes_window": count, "spike_rate": total}
+    for k in range(pairs):
+        for l in (0, 1):
+            out[f"pair{k}.spike_rate{l + 1}"] = per[:, k, l]
+    return out
+
+
 def theory_params(b: SweepBase):
     if not theory_applies(b) or not b.pairs[0].symmetric:
         return None
@@ -129,6 +151,8 @@ def assemble(b, names, cols, index, res, outcomes, bounds, theory_cols):
     data["min_isi_window"] = mw
     data["ultimate_bound"] = ub
     data["max_abs_y_window"] = uy
+    if len(outcomes) == 1 and "rates" in outcomes[0]:  # sweep(..., spike_rates=True): a row not run has NaN
+        data.update(outcomes[0]["rates"])
     for i in range(n):
         data[f"x_final_{i}"] = final[:, i]
     Bm = res["mats"]["B"] if "B" in res["mats"] else b.plant.B[None]
