@@ -35,14 +35,16 @@ _LAZY = {
     "PiecewiseLinear": ".signals",
     "Simulator": ".simulation", "simulate": ".simulation",
     "load": ".storage", "save": ".storage",
-    "certify": ".theory", "design": ".theory", "guarantee": ".theory", "guarantee_for": ".theory",
+    "certify": ".theory", "guarantee": ".theory", "guarantee_for": ".theory",
+    "design": ".budget", "rate_design": ".budget", "tradeoff": ".budget", "RateDesign": ".budget",
     "RerunStreamer": ".viz", "log_to_rerun": ".viz", "plot_run": ".viz",
     "SweepBase": ".sweep",
 }
-_SUBMODULES = ("theory", "sweep", "viz")
+_SUBMODULES = ("theory", "sweep", "viz", "budget")
 
 if TYPE_CHECKING:
-    from . import sweep, theory, viz
+    from . import budget, sweep, theory, viz
+    from .budget import RateDesign, design, rate_design, tradeoff
     from .engine import Termination
     from .errors import ScenarioError
     from .neurons import NeuronPair
@@ -53,7 +55,7 @@ if TYPE_CHECKING:
     from .simulation import Simulator, simulate
     from .storage import load, save
     from .sweep import SweepBase
-    from .theory import certify, design, guarantee, guarantee_for
+    from .theory import certify, guarantee, guarantee_for
     from .viz import RerunStreamer, log_to_rerun, plot_run
 
 
@@ -80,6 +82,7 @@ __all__ = [
     "NeuronPair",
     "PiecewiseLinear",
     "Plant",
+    "RateDesign",
     "SimulationResult",
     "SweepBase",
     "Simulator",
@@ -95,8 +98,11 @@ __all__ = [
     "load_scenario",
     "log_to_rerun",
     "plot_run",
+    "rate_design",
     "save",
     "simulate",
     "sweep",
     "theory",
+    "tradeoff",
+    "budget",
 ]

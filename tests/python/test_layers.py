@@ -27,7 +27,7 @@ LAYERS = [
     {"theory", "viz"},
     {"simulation"},
     {"scenarios"},
-    {"sweep"},
+    {"sweep", "budget"},
     {"cli"},
 ]
 RANK = {name: rank for rank, names in enumerate(LAYERS) for name in names}

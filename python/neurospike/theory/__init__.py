@@ -134,6 +134,7 @@ from .analog import AnalogEquivalent, analog_equivalent
 from .arc_check import BoundCheck
 from .bound import PracticalBound, practical_bound
 from .gain_design import GainDesign, design, design_from_gain
+from .rate import RateBound, rate_bound
 from .l1 import l1_norms
 
 __all__ = [
@@ -162,5 +163,7 @@ __all__ = [
     "analog_equivalent",
     "practical_bound",
     "design_from_gain",
+    "RateBound",
+    "rate_bound",
     "l1_norms",
 ]

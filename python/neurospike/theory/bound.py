@@ -203,6 +203,13 @@ class PracticalBound:
         z = q["z_inf"][:n, None] + q["free"](t)
         return np.abs(z) + q["const"][:, None] + q["step"](t)
 
+    def dwell_time_after(self, t0: float) -> np.ndarray:
+        """Least gap (m, 2) between consecutive spikes of one neuron fired at t >= t0: item 6 with
+        ``sup_{t >= t0} |yt_k| <= a_k + W_k + K_k e^{-beta t0} + (Gamma Y0)_k`` (needs the initial state)."""
+        if self.initial_state is None or self._parts is None:
+            raise ValueError("dwell_time_after() needs the initial state: practical_bound(..., initial_state=x0)")
+        return self._parts["dwell_after"](float(t0))
+
     def check(self, result, *, steady_from: float | None = None, spacing: float | None = None) -> BoundCheck:
         """Check a run of the same loop against this bound on its whole arc (see :func:`check_run`).
 
@@ -528,13 +535,17 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
         steps_x, S, settle = _restart_steps(eq, P, beta, a_inf, a_inf[n:] + W, Kenv, V, Y0, target, n)
     dwell = np.array([[_dwell(mu[k, l], dl[k, l], Y0[k]) for l in (0, 1)] for k in range(m)])
 
+    def dwell_after(t0):
+        Y = np.minimum(Y0, a_inf[n:] + W + Kenv[n:] * math.exp(-beta * t0) + V[n:] @ Y0)
+        return np.array([[_dwell(mu[k, l], dl[k, l], Y[k]) for l in (0, 1)] for k in range(m)])
+
     def step(t):
         idx = np.minimum(np.floor(np.asarray(t) / S).astype(np.int64), len(steps_x) - 1)
         return steps_x[idx].T
 
     free = _free(enc, A, w0, n)
     parts = {"z_inf": z_inf, "const": a_inf[:n] - np.abs(z_inf[:n]), "w0": w0, "step": step, "free": free,
-             "P": P, "Kenv": Kenv, "steps": steps_x, "S": S}
+             "P": P, "Kenv": Kenv, "steps": steps_x, "S": S, "dwell_after": dwell_after}
     return PracticalBound(uniform=uniform, dwell_time=dwell, settling_time=settle, initial_state=x0,
                           initial_potentials=xi0, _parts=parts, **common)
 
