@@ -38,7 +38,8 @@ class Problem:
     links: tuple[tuple[int, int, float], ...]
     K: np.ndarray
     ultimate_bound: float
-    initial_states: np.ndarray
+    initial_states: np.ndarray  # as given, (N, n)
+    run_states: np.ndarray  # the states every candidate runs from: each given one, scaled by 1 and 1 -/+ spread
     t_final: float
     window_start: float
     disturbance: Optional[PiecewiseLinear]
@@ -90,7 +91,7 @@ def _signal(value: Any, channels: int, name: str, t_final: float, step: float, s
 
 def problem(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_state: Any = None, disturbance: Any = None,
             disturbance_matrix: Any = None, noise: Any = None, t_final: Any = None, window_start: Any = None,
-            signal_step: float = 0.01, seed: int = 0, negative: str = "augment") -> Problem:
+            signal_step: float = 0.01, seed: int = 0, negative: str = "augment", spread: float = 0.05) -> Problem:
     """Check a spike-budget design problem (the arguments of :func:`neurospike.rate_design`).
 
     Raises
@@ -113,6 +114,11 @@ def problem(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_state:
     if X0.ndim != 2 or X0.shape[1] != n or not np.all(np.isfinite(X0)) or X0.shape[0] == 0:
         raise ValueError(f"initial_state must be {n} finite numbers, or rows of them (a region's samples), "
                          f"got shape {np.shape(initial_state)}")
+    spread = finite_real(spread, "spread")
+    if not 0 <= spread < 1:
+        raise ValueError(f"spread must be in [0, 1), got {spread}")
+    factors = [1.0] if spread == 0 else [1.0, 1.0 - spread, 1.0 + spread]
+    runs = np.vstack([f * X0 for f in factors])
     A_cl = base.analog.A_cl
     abscissa = float(np.max(np.linalg.eigvals(A_cl).real))
     omega = float(np.max(np.abs(np.linalg.eigvals(A_cl))))
@@ -138,6 +144,7 @@ def problem(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_state:
         w = PiecewiseLinear(w.times, np.hstack([w.values, -w.values[:, src]]), w.after)
         assert wbar is not None
         wbar = np.concatenate([wbar, wbar[src]])
-    return Problem(plant=aug, links=links, K=base.K, ultimate_bound=b, initial_states=X0, t_final=float(T),
+    return Problem(plant=aug, links=links, K=base.K, ultimate_bound=b, initial_states=X0, run_states=runs,
+                   t_final=float(T),
                    window_start=float(t0), disturbance=v, disturbance_matrix=E, vbar=vbar, noise=w, wbar=wbar,
                    omega=omega)

@@ -51,7 +51,14 @@ from .threshold import Thresholds, certified
 __all__ = ["RateDesign", "rate_design"]
 
 _SCALES = np.geomspace(0.25, 8.0, 11)   # gain multipliers of the first round (of the base gain)
-_LEAKS = np.geomspace(0.02, 4.0, 6)     # leaks of the first round, times the base loop's fastest rate
+_LEAKS = np.geomspace(0.1, 10.0, 9)     # leaks of the first round, times the loop's decay rate
+_STARTS = 3                             # the best points found so far, each refined in the next round
+
+
+def _spacing(values: list[float]) -> float:
+    """Ratio of neighbours of a geometric grid (2 for fewer than two values)."""
+    v = sorted(values)
+    return (v[-1] / v[0]) ** (1 / (len(v) - 1)) if len(v) > 1 and v[0] > 0 else 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,6 +89,7 @@ class RateDesign:
         Spikes counted in that run's window.
     window : (float, float)
     initial_states : ndarray (N, n)
+        The states the runs start from: the given ones and their ``spread`` copies.
     candidates : pandas.DataFrame
         Every candidate simulated: ``round``, ``gain_scale``, ``leak``, ``threshold``,
         ``spike_rate`` (inf: rejected), ``spikes_window``, ``spikes`` (whole run: the tie-breaker) and
@@ -129,13 +137,13 @@ def _evaluate(p: Problem, cands: list[tuple[float, float, float]], max_jumps: in
     """One batch: every candidate from every initial state. Per candidate: the worst rate (inf:
     rejected), the spikes counted in that run's window, its per-neuron rates, and the most
     spikes of a whole run (transient included: the tie-breaker)."""
-    N, m = p.initial_states.shape[0], len(p.links)
+    N, m = p.run_states.shape[0], len(p.links)
     systems = [engine.build_system(p.plant, pairs_of(p, s, mu, d), disturbance_matrix=p.disturbance_matrix,
                                    disturbance=p.disturbance, noise=p.noise) for s, mu, d in cands]
     R = len(cands) * N
-    res = engine.run_batch([sy for sy in systems for _ in range(N)], np.tile(p.initial_states, (len(cands), 1)),
+    res = engine.run_batch([sy for sy in systems for _ in range(N)], np.tile(p.run_states, (len(cands), 1)),
                            initial_potentials=None, t_final=np.full(R, p.t_final), max_jumps=max_jumps,
-                           state_bound=1e6 * max(float(np.abs(p.initial_states).max()), p.ultimate_bound),
+                           state_bound=1e6 * max(float(np.abs(p.run_states).max()), p.ultimate_bound),
                            window_start=np.full(R, p.window_start), workers=workers, keep_events=list(range(R)),
                            progress=None)
     worst = np.full(len(cands), -1.0)
@@ -156,21 +164,21 @@ def _evaluate(p: Problem, cands: list[tuple[float, float, float]], max_jumps: in
     return worst, count, per, total
 
 
-def _grid_round(best: tuple[float, float], width: float, leak_step: float, lowest_leak: float) -> list[tuple[float, float]]:
-    """Candidates around ``best = (s, mu)``: s times ``width^{-1..1}`` (5 points), mu likewise
-    (0 and the lowest positive leak when the best leak is 0)."""
-    s, mu = best
-    scales = s * width ** np.linspace(-1.0, 1.0, 5)
-    leaks = ([0.0, lowest_leak * leak_step ** -1, lowest_leak] if mu == 0
-             else list(mu * leak_step ** np.linspace(-1.0, 1.0, 5)))
-    return [(float(a), float(b)) for a in scales for b in leaks]
+def _refined(points: list[tuple[float, float]], width: float, step: float) -> list[tuple[float, float]]:
+    """Candidates around each of ``points = [(s, nu)]``: s times ``width^{-1, 0, 1}`` and nu times
+    ``step^{-1, 0, 1}`` (nu = 0 stays 0, beside the smallest nu searched)."""
+    out = []
+    for s, nu in points:
+        nus = [0.0] if nu == 0 else list(nu * step ** np.array([-1.0, 0.0, 1.0]))
+        out += [(float(s * w), float(v)) for w in width ** np.array([-1.0, 0.0, 1.0]) for v in nus]
+    return out
 
 
 def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_state: Any = None,
                 disturbance: Any = None, disturbance_matrix: Any = None, noise: Any = None, t_final: Any = None,
                 window_start: Any = None, signal_step: float = 0.01, seed: int = 0, rounds: int = 3,
-                scales: Any = None, leaks: Any = None, min_spikes: int = 40, max_jumps: int = 200_000,
-                workers: int = 0, negative: str = "augment") -> RateDesign:
+                scales: Any = None, leaks: Any = None, spread: float = 0.05, min_spikes: int = 40,
+                max_jumps: int = 200_000, workers: int = 0, negative: str = "augment") -> RateDesign:
     """Neuron pairs with the least simulated steady-state spike rate found whose certified
     ultimate bound is at most ``ultimate_bound`` (module docstring: what is exact and what is
     searched).
@@ -186,8 +194,14 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
         :func:`control.lqr`, :func:`control.place`); default ``control.lqr(A, B, I, I)``, which
         needs every state measured. Its multiplier ``s`` is searched.
     initial_state : array_like (n,) or (N, n), optional
-        Where the runs start; several rows sample a region and the worst rate counts.
-        Default: every state at b.
+        Where the runs start; several rows sample a region. Default: every state at b.
+    spread : float
+        Every candidate also runs from each initial state scaled by ``1 - spread`` and
+        ``1 + spread``, and the worst rate of all counts. By homogeneity this is the same run
+        at thresholds ``1 -/+ spread`` apart: it keeps the search off orbits that only a
+        threshold tuned to the last digit gives (a kick that lands the state next to an
+        unstable equilibrium, then a long quiet time), which no device would reproduce.
+        0: the given states only.
     disturbance, noise : float or PiecewiseLinear, optional
         A bound (then simulated as :meth:`PiecewiseLinear.uniform_random` of that amplitude,
         ``signal_step`` apart, seeds ``[seed, 0]`` and ``[seed, 1]``) or the signal itself (the
@@ -201,8 +215,12 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
     rounds : int
         Search rounds: one coarse grid, then grids refined around the best point.
     scales, leaks : array_like, optional
-        The first round's gain multipliers and leaks (defaults: 11 multipliers from 0.25 to 8,
-        and 0 with 6 leaks from 0.02 to 4 times the base loop's fastest rate).
+        The first round's gain multipliers ``s`` and *relative* leaks ``nu`` (defaults: 11
+        multipliers from 0.25 to 8; 0 and 9 values from 0.1 to 10). A candidate's leak is
+        ``mu = nu sigma(s)``, with ``sigma(s)`` the decay rate (minus the spectral abscissa) of
+        ``A - s B K C``: the least rate lies along ``mu ~ sigma`` (for a scalar plant, where the
+        leak cancels the closed-loop pole), a valley that a grid in absolute leaks cuts
+        across.
     max_jumps : int
         A run with more spikes is rejected (it spikes too fast to be the least).
     workers : int
@@ -232,72 +250,70 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
     def ask(T: Any) -> Problem:
         return problem(plant, ultimate_bound, gain=gain, initial_state=initial_state, disturbance=disturbance,
                        disturbance_matrix=disturbance_matrix, noise=noise, t_final=T, window_start=window_start,
-                       signal_step=signal_step, seed=seed, negative=negative)
+                       signal_step=signal_step, seed=seed, negative=negative, spread=spread)
 
     p = ask(t_final)
     if int(rounds) < 1:
         raise ValueError(f"rounds must be >= 1, got {rounds}")
     th = Thresholds(p)
-    first_leaks = [0.0] + list(p.omega * _LEAKS) if leaks is None else [float(v) for v in np.ravel(leaks)]
     first_scales = _SCALES if scales is None else np.ravel(np.asarray(scales, dtype=float))
-    if any(not (v >= 0 and math.isfinite(v)) for v in first_leaks) or not np.all(first_scales > 0):
-        raise ValueError("scales must be > 0 and leaks >= 0, finite")
-    lowest_leak = min([v for v in first_leaks if v > 0], default=0.1 * p.omega)
-    seen: dict[tuple[float, float], float] = {}
+    first_nus = [0.0] + list(_LEAKS) if leaks is None else [float(v) for v in np.ravel(leaks)]
+    if (any(not (v >= 0 and math.isfinite(v)) for v in first_nus) or first_scales.size == 0
+            or not np.all(np.isfinite(first_scales) & (first_scales > 0))):
+        raise ValueError("scales must be finite and > 0, leaks finite and >= 0")
+    # the first round's spacings (ratio of neighbours); each later round halves them (in log)
+    width = _spacing(list(first_scales))
+    step = _spacing([v for v in first_nus if v > 0])
     rows: list[dict] = []
-    best: tuple[float, int, float, float, float] | None = None  # (rate, spikes, s, mu, delta)
-    grid = [(float(s), mu) for s in first_scales for mu in first_leaks]
-    # the first round's spacing (ratio of neighbours); each later round halves it (in log)
-    width = float(first_scales.max() / first_scales.min()) ** (1 / (len(first_scales) - 1)) if len(first_scales) > 1 else 2.0
-    positive = sorted(v for v in first_leaks if v > 0)
-    leak_step = (positive[-1] / positive[0]) ** (1 / (len(positive) - 1)) if len(positive) > 1 else 2.0
-    batches = 0
-    rnd = 0
+    scored: dict[tuple[float, float], tuple[float, int, float]] = {}  # (s, nu) -> (rate, spikes, delta)
+    grid = [(float(s), nu) for s in first_scales for nu in first_nus]
+    batches = rnd = 0
     while rnd < int(rounds):
-        cands = []
-        for s, mu in grid:
-            key = (round(s, 12), round(mu, 12))
-            if key in seen:
+        cands, keys = [], []
+        for s, nu in grid:
+            key = (round(s, 12), round(nu, 12))
+            if key in scored or key in keys:
                 continue
-            seen[key] = 0.0
+            mu = nu * th.decay(s)
             d = th.threshold(s, mu)
             if math.isfinite(d) and d > 0:
                 cands.append((s, mu, d))
+                keys.append(key)
         if cands:
             rate, count, _, spikes = _evaluate(p, cands, int(max_jumps), int(workers))
             batches += 1
-            for (s, mu, d), r, k, n in zip(cands, rate, count, spikes):
-                rows.append(dict(round=rnd, gain_scale=s, leak=mu, threshold=d, spike_rate=float(r),
-                                 spikes_window=int(k), spikes=int(n), t_final=p.t_final))
-                if math.isfinite(r) and (best is None or (r, n) < best[:2]):
-                    best = (float(r), int(n), s, mu, d)
-        if best is None:
+            for key, (s, mu, d), r, k, n in zip(keys, cands, rate, count, spikes):
+                rows.append(dict(round=rnd, gain_scale=s, leak=mu, relative_leak=key[1], threshold=d,
+                                 spike_rate=float(r), spikes_window=int(k), spikes=int(n), t_final=p.t_final))
+                scored[key] = (float(r), int(n), d)
+        ranked = sorted((v[:2], key) for key, v in scored.items() if math.isfinite(v[0]))
+        if not ranked:
             break
-        counted = int(rows[-len(cands):][[c[:2] for c in cands].index(best[2:4])]["spikes_window"]) \
-            if cands and best[2:4] in [c[:2] for c in cands] else min_spikes
+        counted = next(r["spikes_window"] for r in rows[::-1] if (round(r["gain_scale"], 12),
+                                                                  round(r["relative_leak"], 12)) == ranked[0][1])
         if rnd == 0 and t_final is None and 0 < counted < int(min_spikes):
             # too few spikes to tell rates apart: the same round again, on a longer horizon
             p = ask(p.t_final * math.ceil(1.25 * int(min_spikes) / counted))
-            seen.clear()
-            best = None
-            grid = [(float(s), mu) for s in first_scales for mu in first_leaks]
+            scored.clear()
             t_final = p.t_final
             continue
-        grid = _grid_round((best[2], best[3]), width, leak_step, lowest_leak)
-        width, leak_step = math.sqrt(width), math.sqrt(leak_step)
+        grid = _refined([key for _, key in ranked[:_STARTS]], width, step)
+        width, step = math.sqrt(width), math.sqrt(step)
         rnd += 1
-    if best is None:
+    ranked = sorted((v[:2], key) for key, v in scored.items() if math.isfinite(v[0]))
+    if not ranked:
         raise InfeasibleDesignError(
             f"no candidate meets the ultimate bound {p.ultimate_bound:g}: "
             + ("the signals' share of the certified bound alone exceeds it at every gain searched"
                if p.signals else "every candidate's run diverged or spiked past max_jumps"))
-    _, _, s, mu, d = best
+    s, nu = ranked[0][1]
+    mu, d = nu * th.decay(s), scored[ranked[0][1]][2]
     d, bound = certified(p, s, mu, d, p.initial_states[0])
     rate, count, per, _ = _evaluate(p, [(s, mu, d)], int(max_jumps), int(workers))
     batches += 1
     window = (p.window_start, p.t_final)
     rb = rate_bound(bound, window)
-    for x0 in p.initial_states[1:]:  # the window bound from each initial state: the largest
+    for x0 in p.run_states[1:]:  # the window bound from each initial state: the largest
         other = rate_bound(certified(p, s, mu, d, x0)[1], window)
         if other.total_window > rb.total_window:
             rb = other
@@ -305,5 +321,5 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
     return RateDesign(plant=p.plant, pairs=pairs, gain=s * p.K, gain_scale=s, leak=mu, threshold=d,
                       ultimate_bound=p.ultimate_bound, bound=bound, rate_bound=rb, spike_rate=float(rate[0]),
                       spike_rate_per_neuron=per[0], spikes_window=int(count[0]), window=window,
-                      initial_states=p.initial_states, candidates=pd.DataFrame(rows),
+                      initial_states=p.run_states, candidates=pd.DataFrame(rows),
                       bounds_computed=th.bounds, batches=batches, elapsed=time.perf_counter() - t_start)

@@ -25,10 +25,14 @@ from .problem import Problem, pairs_of
 
 __all__ = ["Thresholds", "largest_threshold", "certified"]
 
-# The search's bounds are computed with this L1 accuracy; the design's own bound, at the end,
-# with the default (rigorous) one. A margin below the exact threshold absorbs the difference.
+# The search's bounds are computed in floating point (rigorous=False: the Arb enclosure costs
+# ten times more on lightly damped loops) to this L1 accuracy; the design's own bound, at the
+# end, is the rigorous one. A margin below the exact threshold absorbs the difference.
 SEARCH_RTOL = 1e-4
 MARGIN = 1e-5
+# Loops damped less than this (spectral abscissa over the largest |eigenvalue|) are not
+# searched: their bound per unit threshold grows without limit and their L1 norms cost most.
+MIN_DAMPING = 0.02
 
 
 class Thresholds:
@@ -44,11 +48,27 @@ class Thresholds:
         """Per-state ultimate bound at threshold 1 (with the signals' sups when ``signals``)."""
         p = self.p
         self.bounds += 1
-        b = practical_bound(p.plant, pairs_of(p, scale, leak, 1.0), rtol=SEARCH_RTOL,
+        b = practical_bound(p.plant, pairs_of(p, scale, leak, 1.0), rtol=SEARCH_RTOL, rigorous=False,
                             disturbance=p.vbar if signals and p.vbar is not None else None,
                             disturbance_matrix=p.disturbance_matrix if signals and p.vbar is not None else None,
                             noise=p.wbar if signals else None)
         return b.ultimate if b.covered else np.full(p.plant.nstates, math.inf)
+
+    def eigenvalues(self, scale: float) -> np.ndarray:
+        """Eigenvalues of the analogue closed loop ``A - s B K C``."""
+        p = self.p
+        A_cl = p.plant.A - scale * sum((g * np.outer(p.plant.B[:, i], p.plant.C[o]) for i, o, g in p.links),
+                                       np.zeros_like(p.plant.A))
+        return np.linalg.eigvals(A_cl)
+
+    def decay(self, scale: float) -> float:
+        """The closed loop's decay rate, minus its spectral abscissa (<= 0: not Hurwitz)."""
+        return float(-np.max(self.eigenvalues(scale).real))
+
+    def damped(self, scale: float) -> bool:
+        """``A - s B K C`` is Hurwitz with a damping margin of at least :data:`MIN_DAMPING`."""
+        lam = self.eigenvalues(scale)
+        return bool(np.max(lam.real) < -MIN_DAMPING * max(float(np.max(np.abs(lam))), 1e-300))
 
     def signal_share(self, scale: float) -> np.ndarray:
         """``S(s)``: the signals' part of the bound (zeros without signals)."""
@@ -61,6 +81,8 @@ class Thresholds:
     def threshold(self, scale: float, leak: float) -> float:
         """The largest certified threshold at ``(scale, leak)`` (NaN: the budget cannot be met)."""
         key = (scale, leak)
+        if key not in self._threshold and not self.damped(scale):
+            self._threshold[key] = math.nan
         if key not in self._threshold:
             U1 = self.unit(scale, leak)
             self._threshold[key] = (largest_threshold(U1, self.signal_share(scale), self.p.ultimate_bound)
