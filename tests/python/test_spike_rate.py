@@ -56,8 +56,8 @@ def test_summary_cli_and_sweep_table_show_the_same_rate(tmp_path, capsys):
         for l in range(2):
             assert df[f"pair{k}.spike_rate{l + 1}"][0] == s["spike_rate_per_neuron"][k][l]
     toml = tmp_path / "two.toml"
-    toml.write_text('name = "two"\nA = [[0.0, 1.0], [2.0, 0.0]]\nB = [[0.0], [1.0]]\nC = [[1.0, 0.0], [0.0, 1.0]]\n'
-                    'initial_state = [0.1, 0.0]\nt_final = 30.0\n'
+    toml.write_text('name = "two"\ninitial_state = [0.1, 0.0]\nt_final = 30.0\n'
+                    '[plant]\nA = [[0.0, 1.0], [2.0, 0.0]]\nB = [[0.0], [1.0]]\nC = [[1.0, 0.0], [0.0, 1.0]]\n'
                     '[[pairs]]\nalpha = 0.03\nmu = 0.5\ndelta = 0.01\noutput = 0\n'
                     '[[pairs]]\nalpha = 0.02\nmu = 0.5\ndelta = 0.01\noutput = 1\n')
     assert main(["run", str(toml), "--json", "--out", str(tmp_path / "two.rrd"), "--no-progress"]) == 0
