@@ -44,10 +44,12 @@ def test_version_command_loads_nothing_of_the_simulator():
 
 def test_lazy_names_are_the_real_ones():
     import neurospike.simulation as simulation
+    import neurospike.budget as budget
     import neurospike.theory as theory
 
     assert neurospike.simulate is simulation.simulate
-    assert neurospike.design is theory.design
+    assert neurospike.design is budget.design  # theory.design and the least-rate design behind one name
+    assert neurospike.rate_design is budget.rate_design
     assert neurospike.theory is theory
     assert set(neurospike.__all__) <= set(dir(neurospike))
     with pytest.raises(AttributeError, match="no attribute 'simulat'"):

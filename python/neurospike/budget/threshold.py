@@ -16,7 +16,7 @@ largest ``delta`` with ``max_i U_i <= b`` is ``min_i (b - S_i) / U1_i``: exact, 
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -106,7 +106,7 @@ def certified(p: Problem, scale: float, leak: float, threshold: float,
     """(threshold, rigorous bound): the bound of the design, with its signals and initial state;
     the threshold is lowered (by the same affine law) until the rigorous bound meets the budget."""
     b = p.ultimate_bound
-    sig = dict(disturbance=p.vbar, disturbance_matrix=p.disturbance_matrix if p.vbar is not None else None,
+    sig: dict[str, Any] = dict(disturbance=p.vbar, disturbance_matrix=p.disturbance_matrix if p.vbar is not None else None,
                noise=p.wbar)
     bound = practical_bound(p.plant, pairs_of(p, scale, leak, threshold), initial_state, **sig)
     for _ in range(4):
