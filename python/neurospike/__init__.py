@@ -37,7 +37,7 @@ _LAZY = {
     "load": ".storage", "save": ".storage",
     "certify": ".theory", "guarantee": ".theory", "guarantee_for": ".theory",
     "design": ".budget", "rate_design": ".budget", "tradeoff": ".budget", "RateDesign": ".budget",
-    "RerunStreamer": ".viz", "log_to_rerun": ".viz", "plot_run": ".viz",
+    "RerunStreamer": ".viz", "log_to_rerun": ".viz", "plot_run": ".viz", "plot_tradeoff": ".viz",
     "SweepBase": ".sweep",
 }
 _SUBMODULES = ("theory", "sweep", "viz", "budget")
@@ -56,7 +56,7 @@ if TYPE_CHECKING:
     from .storage import load, save
     from .sweep import SweepBase
     from .theory import certify, guarantee, guarantee_for
-    from .viz import RerunStreamer, log_to_rerun, plot_run
+    from .viz import RerunStreamer, log_to_rerun, plot_run, plot_tradeoff
 
 
 def __getattr__(name: str) -> Any:
@@ -98,6 +98,7 @@ __all__ = [
     "load_scenario",
     "log_to_rerun",
     "plot_run",
+    "plot_tradeoff",
     "rate_design",
     "save",
     "simulate",

@@ -1,4 +1,4 @@
-"""Visualisation of results: Rerun recordings, paper-style figures, sweep heat maps.
+"""Visualisation of results: Rerun recordings, paper-style figures, sweep heat maps, the spike-budget trade-off.
 
 Rerun and matplotlib are imported only when a function here draws or logs something.
 """
@@ -6,5 +6,6 @@ Rerun and matplotlib are imported only when a function here draws or logs someth
 from .figure import plot_run
 from .rerun import RerunStreamer, default_blueprint, log_to_rerun
 from .sweep_map import plot_sweep_map
+from .tradeoff_plot import plot_tradeoff
 
-__all__ = ["RerunStreamer", "default_blueprint", "log_to_rerun", "plot_run", "plot_sweep_map"]
+__all__ = ["RerunStreamer", "default_blueprint", "log_to_rerun", "plot_run", "plot_sweep_map", "plot_tradeoff"]
