@@ -435,3 +435,44 @@ def test_plot_run_api_small_and_huge(tmp_path):
     assert (tmp_path / "big.png").stat().st_size > 10_000
     lo, hi = fig.axes[1].get_xlim()
     assert lo == pytest.approx(big.t_end / 2) and hi == pytest.approx(big.t_end)
+
+
+# ----------------------------------------------------------------------------------------------- design
+def test_design_json_meets_the_bound_and_beats_the_scenarios_pairs(capsys):
+    rc, out, err = run_cli(["design", "paper", "--ultimate-bound", "0.9375", "--t-final", "40", "--rounds", "1",
+                            "--json"], capsys)
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["certified_bound"] <= 0.9375 and d["window"] == [20.0, 40.0]
+    assert d["spike_rate"] <= d["spike_rate_bound_window"]
+    paper = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(0.5, 0.5, 0.1), 40.0, [20.0])
+    assert d["scenario_spike_rate"] == paper.summary()["spike_rate"] > 1  # the paper's pairs, over [20, 40]
+    assert d["spike_rate"] < d["scenario_spike_rate"]  # a least-rate design spikes less than the paper's
+    pair = d["pairs"][0]
+    run = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(pair["alpha"], pair["mu"], pair["delta"]),
+                      40.0, [20.0])
+    assert run.summary()["spike_rate"] <= d["spike_rate"]  # the worst of x0 and its spread copies
+
+
+def test_design_tradeoff_table_plot_and_infeasible_exit_status(tmp_path, capsys):
+    fig = tmp_path / "budget.png"
+    rc, out, err = run_cli(["design", "paper-noisy", "--bounds", "0.05,1.5", "--t-final", "20", "--rounds", "1",
+                            "--plot", str(fig), "--json"], capsys)
+    assert rc == 0, err
+    rows = json.loads(out)
+    assert [r["feasible"] for r in rows] == [False, True] and rows[1]["certified_bound"] <= 1.5
+    assert fig.stat().st_size > 10_000
+    rc, out, err = run_cli(["design", "paper-noisy", "--ultimate-bound", "0.05", "--t-final", "10", "--rounds", "1"],
+                           capsys)
+    assert rc == 3 and "no design" in out
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["design", "paper", "--ultimate-bound", "-1"], "positive"),
+    (["design", "paper", "--bounds", "1,x"], "comma-separated"),
+    (["design", "paper", "--ultimate-bound", "1", "--plot", "f.png"], "--plot needs --bounds"),
+    (["design", "paper"], "required"),
+])
+def test_design_bad_input_is_one_line_and_status_2(args, msg, capsys):
+    rc, out, err = run_cli(args, capsys)
+    assert rc == 2 and msg in err and len(err.strip().splitlines()) == 1

@@ -50,8 +50,8 @@ from .threshold import Thresholds, certified
 
 __all__ = ["RateDesign", "rate_design"]
 
-_SCALES = np.geomspace(0.25, 8.0, 11)   # gain multipliers of the first round (of the base gain)
-_LEAKS = np.geomspace(0.1, 10.0, 9)     # leaks of the first round, times the loop's decay rate
+_SCALES = np.geomspace(0.25, 8.0, 9)    # gain multipliers of the first round (of the base gain)
+_LEAKS = np.geomspace(0.1, 10.0, 7)     # leaks of the first round, times the loop's decay rate
 _STARTS = 3                             # the best points found so far, each refined in the next round
 
 
@@ -215,8 +215,8 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
     rounds : int
         Search rounds: one coarse grid, then grids refined around the best point.
     scales, leaks : array_like, optional
-        The first round's gain multipliers ``s`` and *relative* leaks ``nu`` (defaults: 11
-        multipliers from 0.25 to 8; 0 and 9 values from 0.1 to 10). A candidate's leak is
+        The first round's gain multipliers ``s`` and *relative* leaks ``nu`` (defaults: 9
+        multipliers from 0.25 to 8; 0 and 7 values from 0.1 to 10). A candidate's leak is
         ``mu = nu sigma(s)``, with ``sigma(s)`` the decay rate (minus the spectral abscissa) of
         ``A - s B K C``: the least rate lies along ``mu ~ sigma`` (for a scalar plant, where the
         leak cancels the closed-loop pole), a valley that a grid in absolute leaks cuts

@@ -84,8 +84,9 @@ class Thresholds:
         if key not in self._threshold and not self.damped(scale):
             self._threshold[key] = math.nan
         if key not in self._threshold:
-            U1 = self.unit(scale, leak)
-            self._threshold[key] = (largest_threshold(U1, self.signal_share(scale), self.p.ultimate_bound)
+            S = self.signal_share(scale)  # first: when the signals alone exceed the budget, no U1 is needed
+            U1 = self.unit(scale, leak) if np.all(S < self.p.ultimate_bound) else np.full_like(S, math.inf)
+            self._threshold[key] = (largest_threshold(U1, S, self.p.ultimate_bound)
                                     if np.all(np.isfinite(U1)) else math.nan)
         return self._threshold[key]
 

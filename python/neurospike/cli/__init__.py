@@ -7,6 +7,7 @@
     neurospike list
     neurospike guarantee SCENARIO [--json]
     neurospike sweep SWEEP.toml ...          (see neurospike.cli.sweep)
+    neurospike design SCENARIO --ultimate-bound B | --bounds B1,B2,... [--plot FIG.png]  (neurospike.cli.design)
 
 SCENARIO is a built-in name (``neurospike list``) or a TOML file (see :mod:`neurospike.scenarios`).
 User errors print one line on stderr and exit with status 2. ``run`` exits 4 when the run
@@ -50,6 +51,7 @@ def build_parser() -> Parser:
         epilog="SCENARIO is a built-in name (see 'neurospike list') or a TOML file.",
     )
     # the subcommands load the simulator, its plots and Rerun: imported here, not with the package
+    from .design import add_design_parser
     from .run import add_run_parsers
     from .sweep import add_sweep_parser
 
@@ -58,6 +60,7 @@ def build_parser() -> Parser:
     sub.required = True
     add_run_parsers(sub)
     add_sweep_parser(sub)
+    add_design_parser(sub)
     return p
 
 
