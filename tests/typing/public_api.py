@@ -33,3 +33,8 @@ metrics: neurospike_cpp.Metrics = neurospike_cpp.Simulator(system, np.array([20.
 # the README's sweeps of a million rows, and on Dask
 written = sweep(base, {"delta": [0.05, 0.1]}, out="million.parquet", progress=True)
 remote = sweep(base, {"delta": [0.05, 0.1]}, client="tcp://host:8786")
+rate: float = res.summary()["spike_rate"]
+budget: ns.RateDesign = ns.rate_design(plant, 0.5, initial_state=[20.0], t_final=20.0)
+certified_rate: float = ns.theory.rate_bound(budget.bound, budget.window).total_window
+curve = ns.tradeoff(plant, [0.5, 1.0], initial_state=[20.0])
+rates_df = sweep(base, {"delta": [0.05, 0.1]}, spike_rates=True)

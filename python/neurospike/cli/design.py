@@ -55,7 +55,7 @@ def add_design_parser(sub: Any) -> argparse.ArgumentParser:
                "(--bounds: none does)")
     d.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     g = d.add_mutually_exclusive_group(required=True)
-    g.add_argument("--ultimate-bound", type=pos_float, metavar="B", help="the budget for limsup |x|_inf")
+    g.add_argument("--ultimate-bound", type=pos_float, metavar="B", help="the budget for the certified ultimate bound (the largest state magnitude, eventually)")
     g.add_argument("--bounds", type=_bounds, metavar="B1,B2,...", help="several budgets: the trade-off table")
     d.add_argument("--gain", choices=("pairs", "lqr"), default="pairs",
                    help="base gain whose multiplier is searched: the scenario's pairs' alpha/delta (default) or "
