@@ -6,7 +6,9 @@ import importlib
 import pytest
 
 
-@pytest.mark.parametrize("name", ["neurospike", "neurospike.plant", "neurospike.signals", "neurospike.simulation"])
+@pytest.mark.parametrize("name", ["neurospike", "neurospike.plant", "neurospike.signals", "neurospike.simulation",
+                                  "neurospike.theory.rate", "neurospike.budget.search", "neurospike.budget.dispatch",
+                                  "neurospike.budget.curve"])
 def test_docstring_examples(name):
     module = importlib.import_module(name)
     failures, tried = doctest.testmod(module, optionflags=doctest.ELLIPSIS)

@@ -48,7 +48,8 @@ def tradeoff(plant: Any, bounds: Any, **options: Any) -> pd.DataFrame:
     Examples
     --------
     >>> import neurospike as ns
-    >>> df = ns.tradeoff(ns.Plant([[1.0]], [[1.0]], [[1.0]]), [0.5, 2.0], initial_state=[20.0], t_final=20.0)
+    >>> df = ns.tradeoff(ns.Plant([[1.0]], [[1.0]], [[1.0]]), [0.5, 2.0], initial_state=[20.0], t_final=20.0,
+    ...                  scales=[1.0, 2.0], leaks=[0.0, 1.0], rounds=1)
     >>> list(df["feasible"]), bool((df["certified_bound"] <= df["ultimate_bound"]).all())
     ([True, True], True)
     """

@@ -39,7 +39,7 @@ def design(a: Any, mu: Any = None, region: Any = None, ultimate_bound: Any = Non
     --------
     >>> import neurospike as ns
     >>> d = ns.design(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ultimate_bound=0.5, minimize="spike_rate",
-    ...               initial_state=[20.0], t_final=20.0)
+    ...               initial_state=[20.0], t_final=20.0, scales=[1.0, 2.0], leaks=[0.0], rounds=1)
     >>> bool(d.bound.ultimate_inf <= 0.5)
     True
     """

@@ -242,7 +242,8 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
     Examples
     --------
     >>> import neurospike as ns
-    >>> d = ns.rate_design(ns.Plant([[1.0]], [[1.0]], [[1.0]]), 0.5, initial_state=[20.0], t_final=20.0)
+    >>> d = ns.rate_design(ns.Plant([[1.0]], [[1.0]], [[1.0]]), 0.5, initial_state=[20.0], t_final=20.0,
+    ...                    scales=[0.5, 1.0, 2.0], leaks=[0.0, 1.0], rounds=1)
     >>> bool(d.bound.ultimate_inf <= 0.5), bool(d.spike_rate <= d.rate_bound.total_window)
     (True, True)
     """
