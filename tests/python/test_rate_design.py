@@ -26,17 +26,22 @@ NUS = [0.0, 0.3, 1.0, 3.0]
 PAPER = ns.Plant([[1.0]], [[1.0]], [[1.0]])
 UNSTABLE_2 = ns.Plant([[0.0, 1.0], [2.0, 0.0]], [[0.0], [1.0]], np.eye(2))
 MIMO = ns.Plant([[0.5, 1.0], [-1.0, 0.2]], np.eye(2), np.eye(2))
-CASES = {  # plant, budget, initial state, horizon
+CASES = {  # plant, budget, initial state, horizon, signals
     "paper scalar": (PAPER, 0.9375, [20.0], 100.0),
+    "paper scalar, |v|, |w| <= 0.1": (PAPER, 0.6, [20.0], 160.0),
     "2-state unstable": (UNSTABLE_2, 0.1, [0.1, 0.0], 60.0),
     "MIMO, 4 pairs": (MIMO, 0.2, [0.2, -0.1], 120.0),
 }
 
 
+SIGNALS = {"paper scalar, |v|, |w| <= 0.1": dict(noise=0.1, disturbance=0.1, signal_step=0.1)}
+
+
 @functools.lru_cache(maxsize=None)
 def _design(name):
     plant, b, x0, T = CASES[name]
-    return ns.rate_design(plant, b, initial_state=x0, t_final=T, scales=SCALES, leaks=NUS, rounds=2)
+    return ns.rate_design(plant, b, initial_state=x0, t_final=T, scales=SCALES, leaks=NUS, rounds=2,
+                          **SIGNALS.get(name, {}))
 
 
 def grid_best(d: ns.RateDesign, scales, leaks, fractions) -> tuple[pd.Series, int]:
@@ -44,6 +49,8 @@ def grid_best(d: ns.RateDesign, scales, leaks, fractions) -> tuple[pd.Series, in
     practical bound is within the budget: rows of the sweep, independent of the design's search."""
     b = d.ultimate_bound
     g = [p.alpha[0] / p.delta[0] / d.gain_scale for p in d.pairs]  # the base gain of every pair
+    # the signals' sups for the certificate, the signals themselves for the runs
+    sups = {k: float(np.abs(getattr(d, k).values).max()) for k in ("noise", "disturbance") if getattr(d, k) is not None}
     T, t0 = d.window[1], d.window[0]
     rows = []
     for s in scales:
@@ -56,14 +63,15 @@ def grid_best(d: ns.RateDesign, scales, leaks, fractions) -> tuple[pd.Series, in
                 delta = f * b / unit
                 pairs = [ns.NeuronPair(s * gk * delta, mu, delta, output=p.output, input=p.input)
                          for gk, p in zip(g, d.pairs)]
-                if practical_bound(d.plant, pairs, rigorous=False).ultimate_inf > b:
+                if practical_bound(d.plant, pairs, rigorous=False, **sups).ultimate_inf > b:
                     continue
                 for x in d.initial_states:
                     rows.append({"point": len(rows) // len(d.initial_states), "mu": mu, "delta": delta,
                                  **{f"pair{k}.alpha": s * gk * delta for k, gk in enumerate(g)},
                                  **{f"x0_{j}": float(v) for j, v in enumerate(x)}})
     grid = pd.DataFrame(rows)
-    base = SweepBase(d.plant, list(d.pairs), initial_state=d.initial_states[0], t_final=T)
+    base = SweepBase(d.plant, list(d.pairs), initial_state=d.initial_states[0], t_final=T, noise=d.noise,
+                     disturbance=d.disturbance)
     df = sweep(base, grid.drop(columns="point"), spike_rates=True, window_start=t0)
     df["point"] = grid["point"].to_numpy()
     df.loc[df["termination"] != "T_FINAL", "spike_rate"] = np.inf
@@ -77,8 +85,10 @@ def test_design_is_within_20_percent_of_the_best_feasible_grid_point(name):
     plant, b, _, _ = CASES[name]
     assert d.bound.covered and d.bound.rigorous and d.bound.ultimate_inf <= b
     omega = float(np.max(np.abs(np.linalg.eigvals(d.bound.analog.A_cl))))
+    # thresholds: fractions of the largest one without signals (with them, the feasible ones only)
+    fractions = [1.0, 0.5] if name not in SIGNALS else [0.9, 0.7, 0.5, 0.3]
     best, points = grid_best(d, np.geomspace(0.35, 7.0, 6), [0.0] + list(omega * np.array([0.1, 0.4, 1.5])),
-                             [1.0, 0.5])
+                             fractions)
     print(f"{name}: design {d.spike_rate:.4g}/s ({d.spikes_window} spikes), grid best {best['spike_rate']:.4g}/s "
           f"({best['spikes_window']} spikes) of {points} feasible points")
     assert points >= 20
@@ -89,8 +99,8 @@ def test_design_is_within_20_percent_of_the_best_feasible_grid_point(name):
 @pytest.mark.parametrize("name", list(CASES))
 def test_the_reported_rate_is_the_rate_of_a_plain_run_of_the_design(name):
     d = _design(name)
-    rates = [ns.simulate(d.plant, d.pairs, d.window[1], x0, window_start=d.window[0]).summary()["spike_rate"]
-             for x0 in d.initial_states]
+    rates = [ns.simulate(d.plant, d.pairs, d.window[1], x0, window_start=d.window[0], noise=d.noise,
+                         disturbance=d.disturbance).summary()["spike_rate"] for x0 in d.initial_states]
     assert d.spike_rate == max(rates)
     assert d.spike_rate <= d.rate_bound.total_window
 

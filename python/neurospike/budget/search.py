@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 import pandas as pd
@@ -43,6 +43,7 @@ from ..errors import InfeasibleDesignError
 from ..arc import spike_rates
 from ..neurons import NeuronPair
 from ..plant import Plant
+from ..signals import PiecewiseLinear
 from ..theory.bound import PracticalBound
 from ..theory.rate import RateBound, rate_bound
 from .problem import Problem, pairs_of, problem
@@ -90,6 +91,10 @@ class RateDesign:
     window : (float, float)
     initial_states : ndarray (N, n)
         The states the runs start from: the given ones and their ``spread`` copies.
+    disturbance, noise : PiecewiseLinear or None
+        The signals every run was simulated with (``disturbance_matrix``: E), so that
+        ``ns.simulate(d.plant, d.pairs, d.window[1], x0, disturbance=d.disturbance,
+        disturbance_matrix=d.disturbance_matrix, noise=d.noise)`` repeats a run.
     candidates : pandas.DataFrame
         Every candidate simulated: ``round``, ``gain_scale``, ``leak``, ``threshold``,
         ``spike_rate`` (inf: rejected), ``spikes_window``, ``spikes`` (whole run: the tie-breaker) and
@@ -114,6 +119,9 @@ class RateDesign:
     spikes_window: int
     window: tuple[float, float]
     initial_states: np.ndarray
+    disturbance: Optional[PiecewiseLinear]
+    disturbance_matrix: Optional[np.ndarray]
+    noise: Optional[PiecewiseLinear]
     candidates: pd.DataFrame
     bounds_computed: int
     batches: int
@@ -322,5 +330,6 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
     return RateDesign(plant=p.plant, pairs=pairs, gain=s * p.K, gain_scale=s, leak=mu, threshold=d,
                       ultimate_bound=p.ultimate_bound, bound=bound, rate_bound=rb, spike_rate=float(rate[0]),
                       spike_rate_per_neuron=per[0], spikes_window=int(count[0]), window=window,
-                      initial_states=p.run_states, candidates=pd.DataFrame(rows),
+                      initial_states=p.run_states, disturbance=p.disturbance,
+                      disturbance_matrix=p.disturbance_matrix, noise=p.noise, candidates=pd.DataFrame(rows),
                       bounds_computed=th.bounds, batches=batches, elapsed=time.perf_counter() - t_start)
