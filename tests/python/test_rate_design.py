@@ -168,3 +168,16 @@ def test_tradeoff_table():
     assert df["certified_bound"][1] <= 0.5
     assert df["spike_rate"][1] <= df["spike_rate_bound_window"][1]
     assert set(df.attrs["designs"]) == {1}
+
+
+def test_the_certified_bound_is_affine_in_the_threshold_with_signals_and_linear_without():
+    def U(delta, **sig):
+        # gains 2.5 and 1.5: A_cl has the distinct eigenvalues -0.5 and -1 (3 and 2 would give a
+        # double one, where the Arb enclosure of the L1 norms is wide)
+        return practical_bound(UNSTABLE_2, [ns.NeuronPair(2.5 * delta, 0.4, delta, output=0),
+                                            ns.NeuronPair(1.5 * delta, 0.4, delta, output=1)], **sig).ultimate
+    u1, u2, u3 = (U(d, noise=0.01, disturbance=0.02) for d in (0.1, 0.2, 0.3))
+    np.testing.assert_allclose(u3 - u2, u2 - u1, rtol=1e-6)
+    assert np.all(2 * u1 - u2 > 1e-3)  # the signals' share: what the threshold cannot remove
+    v1, v2 = U(0.1), U(0.3)
+    np.testing.assert_allclose(v2, 3 * v1, rtol=1e-6)

@@ -17,15 +17,25 @@ the search:
   with signals a larger threshold makes the noise relatively smaller, and from a given state
   a larger kick ``alpha = s g delta`` needs fewer spikes to bring it in.
 * **The rate depends on (s, mu)** in ways no formula gives: it is *searched*, on a grid in
-  ``log s`` and ``mu`` refined around the best point round by round, each round's candidates
-  simulated in one call of the C++ batch engine (``engine.run_batch``).
+  ``log s`` and in the relative leak ``nu = mu / sigma(s)`` (``sigma`` the decay rate of
+  ``A - s B K C``; the least rates lie along ``mu ~ sigma``), refined round by round around
+  the three best points, each round's candidates simulated in one call of the C++ batch engine
+  (``engine.run_batch``). The search's bounds are floating-point ones; loops damped less than
+  2% are skipped.
 
 The objective is the simulated steady-state spike rate (:func:`neurospike.arc.spike_rates` over
-``[window_start, t_final]``, all neurons), the largest over the given initial states (several
-states sample a region). A candidate whose run does not reach ``t_final`` (it diverged or hit
-``max_jumps``) is rejected. So: ``delta`` is optimal given ``(s, mu)`` for the certificate;
-``(s, mu)`` is the best point found on the searched grids, not a proved optimum; the certified
-bound (rigorous, Arb) is at most ``b`` for the design returned, always.
+``[window_start, t_final]``, all neurons), the largest over the initial states (the given ones,
+which may sample a region, and their ``spread`` copies), ties broken by the most spikes of a
+whole run. A candidate whose run does not reach ``t_final`` (it diverged or hit ``max_jumps``)
+is rejected. So: ``delta`` is optimal given ``(s, mu)`` for the certificate; ``(s, mu)`` is the
+best point found on the searched grids, not a proved optimum; the certified bound (rigorous,
+Arb, with the first initial state) is at most ``b`` for the design returned, always.
+
+Without signals the least rate can be 0: for a scalar plant, the leak ``mu = g - a`` cancels
+the analogue closed-loop pole (``G = 0``), each kick leaves a residual smaller than the last by
+``e^{-mu T}``, the quiet time between spikes grows, and in floating point the state lands on 0,
+an equilibrium. It is a property of the noise-free model, not a robust design: with a bounded
+disturbance or noise the search meets the real trade-off.
 """
 
 from __future__ import annotations
@@ -54,6 +64,7 @@ __all__ = ["RateDesign", "rate_design"]
 _SCALES = np.geomspace(0.25, 8.0, 9)    # gain multipliers of the first round (of the base gain)
 _LEAKS = np.geomspace(0.1, 10.0, 7)     # leaks of the first round, times the loop's decay rate
 _STARTS = 3                             # the best points found so far, each refined in the next round
+_CERTIFY_TRIES = 5                      # candidates tried, best first, for the rigorous certificate
 
 
 def _spacing(values: list[float]) -> float:
@@ -315,9 +326,17 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
             f"no candidate meets the ultimate bound {p.ultimate_bound:g}: "
             + ("the signals' share of the certified bound alone exceeds it at every gain searched"
                if p.signals else "every candidate's run diverged or spiked past max_jumps"))
-    s, nu = ranked[0][1]
-    mu, d = nu * th.decay(s), scored[ranked[0][1]][2]
-    d, bound = certified(p, s, mu, d, p.initial_states[0])
+    # the best candidate whose rigorous bound meets the budget (near a repeated eigenvalue of
+    # A_cl the Arb enclosure can be too wide for any threshold the affine law gives)
+    for _, key in ranked[:_CERTIFY_TRIES]:
+        s, nu = key
+        mu = nu * th.decay(s)
+        d, bound = certified(p, s, mu, scored[key][2], p.initial_states[0])
+        if bound.covered and bound.ultimate_inf <= p.ultimate_bound:
+            break
+    else:
+        raise InfeasibleDesignError(f"no candidate's rigorous bound meets {p.ultimate_bound:g} (the {_CERTIFY_TRIES} "
+                                    "best tried: their enclosures are too wide)")
     rate, count, per, _ = _evaluate(p, [(s, mu, d)], int(max_jumps), int(workers))
     batches += 1
     window = (p.window_start, p.t_final)
