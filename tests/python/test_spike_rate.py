@@ -10,6 +10,8 @@ import math
 import numpy as np
 import pytest
 
+from conftest import need_module
+
 import neurospike as ns
 from neurospike.arc import spike_rates
 from neurospike.sweep import SweepBase, sweep
@@ -123,3 +125,17 @@ def test_dwell_time_after_zero_is_the_dwell_time_and_shrinks_to_the_ultimate_one
         practical_bound(PAPER, ns.NeuronPair(0.5, 0.5, 0.1)).dwell_time_after(1.0)
     with pytest.raises(ValueError, match="window"):
         rate_bound(b, (2.0, 1.0))
+
+
+def test_rates_streamed_in_chunks_equal_the_table_in_memory(tmp_path):
+    import pandas as pd
+
+    need_module("pyarrow")
+    base = SweepBase(PAPER, ns.NeuronPair(0.5, 0.5, 0.1), initial_state=[20.0], t_final=20.0)
+    grid = {"delta": [0.05, 0.1, 0.2], "alpha": [0.5, 1.0]}
+    sweep(base, grid, spike_rates=True, out=tmp_path / "r.parquet", chunk_size=4)
+    streamed = pd.read_parquet(tmp_path / "r.parquet")
+    table = sweep(base, grid, spike_rates=True)
+    for col in ("spikes_window", "spike_rate", "pair0.spike_rate1", "pair0.spike_rate2"):
+        np.testing.assert_array_equal(streamed[col].to_numpy(dtype=float), table[col].to_numpy(dtype=float))
+    assert list(table["spikes_window"]) == [47, 61, 21, 44, 9, 21]
