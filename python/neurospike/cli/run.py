@@ -96,6 +96,9 @@ def _print_summary(console: Console, name: str, summary: dict, extra_rows: Seque
     tab.add_row("min inter-spike time (overall)", _fmt_num(summary["min_isi"], " s"))
     tab.add_row(f"min inter-spike time, t ∈ [{t0:g}, {t1:g}]",
                 _fmt_num(summary["min_isi_window"], " s") + f"  ({summary['spikes_window']} spikes)")
+    per = ", ".join(f"{a:.4g}/{b:.4g}" for a, b in summary["spike_rate_per_neuron"])
+    tab.add_row(f"spike rate, t ∈ [{t0:g}, {t1:g}]",
+                _fmt_num(summary["spike_rate"], " /s") + (f"  (neuron 1/2 per pair: {per})" if per else ""))
     for k, v in extra_rows:
         tab.add_row(k, v)
     console.print(tab)
@@ -231,13 +234,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _print_summary(out_console, sc.name, summary, _theorem_rows(sc) + [("output", n) for n in notes])
     if args.serve and not interrupted:
         web = next(n for n in notes if n.startswith("web viewer"))
-        err_console.print(f"Serving the recording, {web} -- press Ctrl-C to stop", highlight=False, soft_wrap=True)
 
         def _stop(*_):
             raise KeyboardInterrupt
 
+        # The handler is in place before the line that tells a caller it may stop the server.
         old_term = signal.signal(signal.SIGTERM, _stop)
         try:
+            err_console.print(f"Serving the recording, {web} -- press Ctrl-C to stop", highlight=False, soft_wrap=True)
             while True:
                 time.sleep(3600)
         except KeyboardInterrupt:
