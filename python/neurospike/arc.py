@@ -234,14 +234,14 @@ def _rates(run: Run, t: np.ndarray, x: np.ndarray, rows: np.ndarray | None = Non
     """x' = A x + E v(t) at the times ``t`` (n, T); with ``rows``, only ``x_rows[j]'`` at ``t[j]``
     (one state per time, (T,))."""
     A = run.plant.A
+    d = A @ x if rows is None else np.einsum("ji,ij->j", A[rows], x)
     v = getattr(run, "disturbance", None)
-    E = None if v is None else (run.plant.B if getattr(run, "disturbance_matrix", None) is None
-                                else run.disturbance_matrix)
-    if rows is None:
-        d = A @ x
-        return d if v is None else d + E @ np.asarray(v(t)).T
-    d = np.einsum("ji,ij->j", A[rows], x)
-    return d if v is None else d + np.einsum("ji,ji->j", E[rows], np.asarray(v(t)).reshape(len(t), -1))
+    if v is None:
+        return d
+    E = getattr(run, "disturbance_matrix", None)
+    E = run.plant.B if E is None else np.asarray(E)
+    vt = np.asarray(v(t)).reshape(len(t), -1)  # (T, inputs)
+    return d + (E @ vt.T if rows is None else np.einsum("ji,ji->j", E[rows], vt))
 
 
 def _turning_points(run: Run, grid: np.ndarray, states: np.ndarray, floor: np.ndarray) -> np.ndarray:
