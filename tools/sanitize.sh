@@ -7,7 +7,10 @@
 #   BUILD_DIR=/tmp/san tools/sanitize.sh
 #   CXX=clang++ tools/sanitize.sh     # another compiler (needs a fresh build dir)
 #
-# Line tables only (-g1): what a sanitizer report needs, compiled in a fifth less time than -g.
+# -O1 -g1, as the sanitizers' own docs advise: line tables are what a report needs (a fifth less
+# compile time than -g), and -O1 runs the stiff plants' Taylor comparisons several times faster
+# than -O0. The tests linked against the general-path kernels (general_path.*) are left to the
+# Release build: every plant above four states takes those kernels here too.
 # Takes ~1.5 min on 2 cores from scratch (compile ~75 s, tests ~5 s), seconds when up to date.
 set -euo pipefail
 
@@ -23,9 +26,9 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}"
 start=$(date +%s)
 echo "== configure ($build)"
 cmake -S "$root" -B "$build" "${generator[@]}" \
-  -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-g1 -DNEUROSPIKE_SANITIZE=ON -DNEUROSPIKE_WERROR=ON -DNEUROSPIKE_BUILD_TESTS=ON
+  -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DNEUROSPIKE_SANITIZE=ON -DNEUROSPIKE_WERROR=ON -DNEUROSPIKE_BUILD_TESTS=ON
 echo "== build"
 cmake --build "$build" --parallel "$jobs"
 echo "== ctest"
-ctest --test-dir "$build" --output-on-failure --timeout 300 -j "$jobs"
+ctest --test-dir "$build" --output-on-failure --timeout 300 -j "$jobs" -E '^general_path\.'
 echo "== sanitize.sh: passed in $(( $(date +%s) - start )) s"
