@@ -128,18 +128,19 @@ def test_ctrl_c_stops_a_sweep_with_keyboard_interrupt_and_keeps_its_table(worker
     assert r["t_end"] < 0.1 * 1e9  # far from the end, as above
 
 
-# A plant with a fast, defective (so Taylor-path) block beside the paper's x' = x: steps of
-# about 1e-6 s, so a few spikes per second of wall time, and small files at the stop.
+# The paper's x' = x beside an undamped oscillator at 1e6 rad/s that the output sees: no flow
+# method can step over a mode that neither decays nor leaves the output, so steps are about
+# 1e-6 s (about 0.7 us each), the run is far from its end at the stop and its files are small.
 SLOW_TOML = """
 name = "slow"
 t_final = 1e6
-initial_state = [20.0, 0.0, 0.0]
+initial_state = [20.0, 1.0, 0.0]
 max_jumps = 1000000000
 
 [plant]
-A = [[1.0, 0.0, 0.0], [0.0, -1e6, 1.0], [0.0, 0.0, -1e6]]
+A = [[1.0, 0.0, 0.0], [0.0, 0.0, 1e6], [0.0, -1e6, 0.0]]
 B = [[1.0], [0.0], [0.0]]
-C = [[1.0, 0.0, 0.0]]
+C = [[1.0, 1e-3, 0.0]]
 
 [[pairs]]
 alpha = 0.5
