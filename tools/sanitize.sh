@@ -9,9 +9,9 @@
 #
 # -O1 -g1, as the sanitizers' own docs advise: line tables are what a report needs (a fifth less
 # compile time than -g), and -O1 runs the stiff plants' Taylor comparisons several times faster
-# than -O0. The tests linked against the general-path kernels (general_path.*) are left to the
-# Release build: every plant above four states takes those kernels here too.
-# Takes ~1.5 min on 2 cores from scratch (compile ~75 s, tests ~5 s), seconds when up to date.
+# than -O0. The tests linked against the general-path kernels (general_path.*) are not built
+# here but left to the Release build: every plant above four states takes those kernels here too.
+# Takes about 5 min on 2 cores from scratch (the tests about 30 s), seconds when up to date.
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -28,7 +28,7 @@ echo "== configure ($build)"
 cmake -S "$root" -B "$build" "${generator[@]}" \
   -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DNEUROSPIKE_SANITIZE=ON -DNEUROSPIKE_WERROR=ON -DNEUROSPIKE_BUILD_TESTS=ON
 echo "== build"
-cmake --build "$build" --parallel "$jobs"
+cmake --build "$build" --parallel "$jobs" --target neurospike_tests
 echo "== ctest"
-ctest --test-dir "$build" --output-on-failure --timeout 300 -j "$jobs" -E '^general_path\.'
+ctest --test-dir "$build" --output-on-failure --timeout 300 -j "$jobs" -E '^general_path\.|^neurospike_tests_general_NOT_BUILT$'
 echo "== sanitize.sh: passed in $(( $(date +%s) - start )) s"
