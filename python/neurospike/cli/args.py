@@ -72,3 +72,14 @@ def unit_float(s: str) -> float:
     if not 0 < v < 1:
         raise argparse.ArgumentTypeError(f"expected a number in (0, 1), got {s!r}")
     return v
+
+
+def json_safe(v: Any) -> Any:
+    """NaN / inf -> None (strict JSON), recursively."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
+    return v

@@ -26,7 +26,7 @@ from ..budget import rate_design, tradeoff
 from ..errors import CliError, InfeasibleDesignError
 from ..scenarios import Scenario, load_scenario
 from ..theory import practical_bound
-from .args import one_line, pos_float, pos_int
+from .args import json_safe, one_line, pos_float, pos_int
 
 __all__ = ["add_design_parser", "EXIT_INFEASIBLE"]
 
@@ -85,16 +85,6 @@ def _options(sc: Scenario, args: argparse.Namespace) -> dict[str, Any]:
                 t_final=T, rounds=int(args.rounds))
 
 
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    return v
-
-
 def _scenario_figures(sc: Scenario, t_final: float) -> tuple[float, float]:
     """(certified bound, simulated rate over ``[t_final / 2, t_final]``, the design's window) of
     the scenario's own pairs: the reference."""
@@ -125,7 +115,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
                          for p in d.pairs],
                "scenario_certified_bound": ref_bound, "scenario_spike_rate": ref_rate, "elapsed_s": d.elapsed}
         if args.json:
-            print(json.dumps(_json_safe(out), indent=2))
+            print(json.dumps(json_safe(out), indent=2))
             return 0
         tab = Table(title=f"neurospike design: {sc.name}, ultimate bound <= {d.ultimate_bound:g}", header_style="bold")
         tab.add_column("quantity")
@@ -152,7 +142,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
         plot_tradeoff(df, args.plot, marks=[(f"{sc.name}'s pairs", ref_bound, ref_rate)] if math.isfinite(ref_bound)
                       else (), title=f"spike budget: {sc.name}")
     if args.json:
-        print(json.dumps(_json_safe(df.to_dict(orient="records")), indent=2))
+        print(json.dumps(json_safe(df.to_dict(orient="records")), indent=2))
     else:
         tab = Table(title=f"neurospike design: {sc.name}, least spike rate per ultimate bound", header_style="bold")
         for c in ("bound", "certified", "spike rate /s", "certified rate /s", "spikes", "gain x", "leak", "threshold"):

@@ -27,7 +27,7 @@ from ..scenarios import Scenario, builtin_scenarios, load_scenario
 from ..storage import save
 from ..viz import log_to_rerun, plot_run
 from ..viz.rerun import flush_recording
-from .args import nonneg_int, one_line, port, pos_float, real
+from .args import json_safe, nonneg_int, one_line, port, pos_float, real
 from .sinks import open_recording
 
 __all__ = ["summarize", "add_run_parsers", "DEFAULT_MAX_ROWS"]
@@ -57,17 +57,6 @@ def summarize(result: SimulationResult, window: tuple[float, float]) -> dict[str
         "final_state": [float(v) for v in np.asarray(result.final_state, float).reshape(-1)],
     })
     return out
-
-
-def _json_safe(v: Any) -> Any:
-    """NaN / inf -> None (strict JSON), recursively."""
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    return v
 
 
 def _fmt_num(v: float, unit: str = "") -> str:
@@ -229,7 +218,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         summary["saved"] = str(args.save)
         notes.append(f"run: {args.save} (ns.load)")
     if args.json:
-        print(json.dumps(_json_safe(summary), indent=2))
+        print(json.dumps(json_safe(summary), indent=2))
     else:
         _print_summary(out_console, sc.name, summary, _theorem_rows(sc) + [("output", n) for n in notes])
     if args.serve and not interrupted:
@@ -380,7 +369,7 @@ def _cmd_guarantee(args: argparse.Namespace) -> int:
                 "max_transient_ratio": check.max_transient_ratio, "ultimate_checked": check.ultimate_checked},
             "status": STATUS_WORDS[status],
         }
-        print(json.dumps(_json_safe(out), indent=2, default=str))
+        print(json.dumps(json_safe(out), indent=2, default=str))
         return status
     if report is not None:
         print(theory.format_guarantee(report, empirical=emp))
