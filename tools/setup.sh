@@ -28,7 +28,9 @@ if [[ ! -x .venv/bin/python ]]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 if (( test_deps )); then
-  .venv/bin/python -m pip install -q ".[test,docs]"
+  # --prefer-binary: a release published as source first (heyoka 7.15.0 was, for a while) would
+  # otherwise be built here, and heyoka needs LLVM and fmt to build; the newest wheel is taken.
+  .venv/bin/python -m pip install -q --prefer-binary ".[test,docs]"
 else
   .venv/bin/python -m pip install -q .
 fi
