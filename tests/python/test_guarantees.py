@@ -71,15 +71,44 @@ def test_l1_cost_does_not_grow_with_stiffness(fast):
     assert enc.hi[0, 1] < 1e-20 and enc.hi[1, 0] < 1e-20  # structural zeros stay zero
 
 
+def test_identical_loops_are_enclosed_block_by_block():
+    """An eigenvalue repeated across decoupled loops: each block is enclosed in Arb on its own.
+
+    Two copies of the stiff plant's slow loop beside its fast one (A_cl = diag(-0.001, -0.001,
+    -100)): Arb cannot isolate a repeated eigenvalue of the whole A_cl, and the floating-point
+    march it fell back to stopped at its step budget, 115x above the fast state's bound.
+    """
+    plant = ns.Plant(np.diag([0.5, 0.5, 0.0]), np.eye(3), np.eye(3))
+    slow, fast = _stiff_loop()[1]
+    pairs = [dataclasses.replace(slow, output=k, input=k) for k in (0, 1)] + [dataclasses.replace(fast, output=2, input=2)]
+    b = bd.practical_bound(plant, pairs, initial_state=[1.0, 1.0, -1.0])
+    assert b.covered and b.rigorous and "Arb" in b.method
+    exact = _decoupled_exact(plant, pairs)
+    for u, e in zip(b.ultimate, exact):
+        assert mp.mpf(float(u)) >= e and u <= float(e) * (1 + 1e-5), (u, e)
+    enc = l1_modal.l1_enclosure(*(l1_modal.to_arb_mat(M) for M in (b.analog.A_cl, np.eye(3), np.eye(3))))
+    assert enc is not None and enc.pieces < 1500  # a few hundred per block, whatever the stiffness
+    assert enc.hi[0, 1] < 1e-300 and enc.hi[1, 2] < 1e-300  # no block feeds another
+    run = ns.simulate(plant, pairs, 60.0, [1.0, 1.0, -1.0])
+    assert not b.check(run).violated
+
+
 def test_repeated_eigenvalue_falls_back_and_says_so():
-    plant = ns.Plant(np.diag([0.2, 0.2]), np.eye(2), np.eye(2))  # two identical decoupled loops
-    pairs = [ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1, output=k, input=k) for k in range(2)]
+    """Three decoupled loops seen through x = T x_loops: one coupled block with a repeated eigenvalue."""
+    T = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
+    Tinv = np.array([[1.0, 0.0, -1.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]])
+    loops = ns.Plant(np.diag([0.2, 0.2, 0.5]), np.eye(3), np.eye(3))
+    plant = ns.Plant(T @ loops.A @ Tinv, T, Tinv)  # A_cl = [[-.8, 0, .3], [0, -.8, .3], [0, 0, -.5]] exactly
+    pairs = [ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1, output=k, input=k) for k in range(3)]
+    A_cl = ns.theory.analog_equivalent(plant, pairs).A_cl
+    assert A_cl[0, 0] == A_cl[1, 1] and A_cl[0, 2] != 0 and A_cl[1, 2] != 0
     b = bd.practical_bound(plant, pairs)
     assert b.covered and not b.rigorous and "floating-point march" in b.method
     assert "computed in floating point, with an error estimate" in str(b)
-    exact = _decoupled_exact(plant, pairs)
+    # x_i responds to loop k through T[i, k] alone: its bound is sum_k |T[i, k]| times loop k's
+    exact = [sum(abs(mp.mpf(T[i, k])) * e for k, e in enumerate(_decoupled_exact(loops, pairs))) for i in range(3)]
     assert b.ultimate == pytest.approx([float(e) for e in exact], rel=1e-4)  # the march's own rtol
-    assert all(u >= float(e) for u, e in zip(b.ultimate, exact))
+    assert all(u >= float(e) * (1 - 1e-12) for u, e in zip(b.ultimate, exact))
 
 
 # --------------------------------------------------------------------------- disturbance and noise

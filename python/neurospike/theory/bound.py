@@ -33,8 +33,8 @@ loop's matrices from the exact doubles of the inputs, the L1 norms by
 :func:`neurospike.theory.l1_modal.l1_enclosure`, ``eta_inf`` by a ball solve, the small-gain
 test and ``(I - Gamma)^{-1}`` likewise; the double printed is rounded outwards, and
 ``certified_error`` encloses how far it lies above the bound from exact L1 norms
-(``rigorous=True``). When Arb cannot isolate the eigenvalues of ``A_cl`` (a repeated one), the
-L1 norms come from the floating-point march of :mod:`neurospike.theory.l1` instead and the
+(``rigorous=True``). When Arb cannot isolate the eigenvalues of a decoupled block of ``A_cl``
+(a repeated one within it), the L1 norms come from :mod:`neurospike.theory.l1`'s march and the
 result says so (``rigorous=False``, "computed, with an error estimate"). The transient bound,
 the uniform bound, the settling time and the dwell times are computed in floating point (from
 the rigorous constants, a Lyapunov matrix and the free response): computed, with rounding

@@ -16,6 +16,13 @@ tightness, never validity), plus a geometric grid, bisected where the proof fail
 still undecided after ``max_depth`` halvings gets ``|F(e) - F(s)|`` below and ``w sup |f|``
 above. The tail after T is ``sum_k |a_k| e^{Re lambda_k T} / |Re lambda_k|``, mode by mode, so
 a fast mode's tail vanishes at its own rate: cost and tightness do not depend on stiffness.
+
+Decoupled blocks. When A is block diagonal up to a permutation (its off-block entries exactly
+zero, as in loops that do not interact), ``e^{At}`` is too, and ``C e^{At} B = sum_S C[:, S]
+e^{A_S t} B[S, :]``. Each block is enclosed on its own, so that an eigenvalue repeated *across*
+blocks (identical loops) does not stop Arb from isolating the eigenvalues of each. An entry fed
+by one block is then that block's norm exactly; one fed by several is bracketed by the triangle
+inequality: ``sum_S hi_S`` above, ``max_S (lo_S - sum_{S' != S} hi_S')`` below.
 """
 
 from __future__ import annotations
@@ -151,15 +158,75 @@ def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 4000, max_dep
     Returns
     -------
     L1Enclosure or None
-        None when Arb cannot isolate every eigenvalue (a repeated or nearly repeated one) or
-        cannot prove them all in the open left half-plane.
+        None when Arb cannot isolate every eigenvalue of a decoupled block (a repeated or nearly
+        repeated one within it) or cannot prove them all in the open left half-plane.
     """
+    blocks = _blocks(A)
+    if len(blocks) > 1:
+        return _enclose_blocks(A, C, B, blocks, rtol=rtol, max_pieces=max_pieces, max_depth=max_depth, prec=prec)
     for bits in (prec, 2 * prec):  # wide balls stall the proofs: once more at twice the precision
         with precision(bits):
             out = _enclose(_flint(), A, C, B, rtol, max_pieces, max_depth)
         if out is None or out.pieces < max_pieces:
             break
     return out
+
+
+def _blocks(A) -> list[list[int]]:
+    """The index sets of A's decoupled blocks: connected components of the graph joining i and j
+    when ``A[i, j]`` or ``A[j, i]`` is not exactly zero (a zero ball is an exact zero)."""
+    n = A.nrows()
+    root = list(range(n))
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            if not (A[i, j].is_zero() and A[j, i].is_zero()):
+                root[find(i)] = find(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values())
+
+
+def _enclose_blocks(A, C, B, blocks, **kw) -> Optional[L1Enclosure]:
+    """The enclosure of a block-diagonal A (up to a permutation), block by block (module docstring)."""
+    fl = _flint()
+    arb, arb_mat, acb_mat = fl.arb, fl.arb_mat, fl.acb_mat
+    n, p, q = A.nrows(), C.nrows(), B.ncols()
+    parts = []
+    for S in blocks:
+        sub = (arb_mat([[A[i, j] for j in S] for i in S]), arb_mat([[C[i, j] for j in S] for i in range(p)]),
+               arb_mat([[B[i, j] for j in range(q)] for i in S]))
+        enc = l1_enclosure(*sub, **kw)
+        if enc is None:
+            return None
+        parts.append(enc)
+    lo, hi = np.zeros((p, q)), np.zeros((p, q))
+    with precision(kw["prec"]):
+        for i in range(p):
+            for j in range(q):
+                his = [arb(e.hi[i, j]) for e in parts]
+                total = sum(his, arb(0))
+                hi[i, j] = upper(total)
+                # |sum_S h_S| >= |h_S| - sum of the others' |h_S'|, for every S
+                lo[i, j] = max([0.0] + [lower(arb(e.lo[i, j]) - (total - h)) for e, h in zip(parts, his)])
+        right, left = acb_mat(n, n), acb_mat(n, n)
+        eig: list = []
+        for S, e in zip(blocks, parts):
+            c0 = len(eig)
+            for a, ia in enumerate(S):
+                for b in range(len(S)):
+                    right[ia, c0 + b] = e.right[a, b]
+                    left[c0 + b, ia] = e.left[b, a]
+            eig.extend(e.eig)
+    return L1Enclosure(lo=lo, hi=hi, eig=eig, right=right, left=left, pieces=sum(e.pieces for e in parts),
+                       horizon=max(e.horizon for e in parts))
 
 
 def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
