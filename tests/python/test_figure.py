@@ -9,8 +9,6 @@ import pytest
 import neurospike as ns
 from neurospike.viz.figure_large import MAX_LINES
 
-pytest.importorskip("matplotlib")
-
 
 def modal_plant(n: int, m: int):
     """n/2 lightly damped modes, m collocated force/velocity pairs of channels, two neuron pairs per

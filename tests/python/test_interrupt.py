@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import need_module
+import rerun.chunk as rrc  # a dependency of neurospike: no guard that could only skip
 
 import neurospike as ns
 
@@ -150,7 +150,6 @@ delta = 0.1
 
 
 def test_ctrl_c_in_the_cli_leaves_valid_files_and_exits_130(tmp_path):
-    rrc = need_module("rerun.chunk")
     scenario = tmp_path / "slow.toml"
     scenario.write_text(SLOW_TOML)
     rrd, npz = tmp_path / "slow.rrd", tmp_path / "slow.npz"

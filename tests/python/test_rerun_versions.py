@@ -17,10 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import missing_tool, need_module
+import rerun as rr  # a dependency of neurospike: no guard that could only skip
+from conftest import missing_tool
 from viewers import near, rgb
-
-rr = need_module("rerun")
 
 from neurospike.viz.rerun_compat import RERUN_NEWEST, RERUN_OLDEST  # noqa: E402
 from neurospike.viz.rerun_layout import PAIR_COLORS, PALETTE  # noqa: E402
