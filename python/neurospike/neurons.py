@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from .validation import neuron_values, non_negative_int
 
-__all__ = ["NeuronPair"]
+__all__ = ["NeuronPair", "as_pairs"]
 
 
 @dataclass(frozen=True, init=False)
@@ -61,3 +62,26 @@ class NeuronPair:
     def symmetric(self) -> bool:
         """True when both neurons share alpha, mu and delta (the paper's Theorem 1 setting)."""
         return self.alpha[0] == self.alpha[1] and self.mu[0] == self.mu[1] and self.delta[0] == self.delta[1]
+
+
+def as_pairs(pairs: Any) -> tuple[NeuronPair, ...]:
+    """A :class:`NeuronPair` or a non-empty sequence of them, as a tuple: the one check of a
+    ``pairs`` argument, for runs, sweeps and bounds alike.
+
+    Raises
+    ------
+    ValueError
+        If ``pairs`` is empty, not a sequence, or holds anything but a :class:`NeuronPair`.
+    """
+    if isinstance(pairs, NeuronPair):
+        return (pairs,)
+    try:
+        out = tuple(pairs)
+    except TypeError:
+        raise ValueError(f"pairs must be a NeuronPair or a sequence of them, got {type(pairs).__name__}") from None
+    if not out:
+        raise ValueError("at least one NeuronPair is required")
+    for i, p in enumerate(out):
+        if not isinstance(p, NeuronPair):
+            raise ValueError(f"pairs[{i}] must be a NeuronPair, got {type(p).__name__}")
+    return out

@@ -12,7 +12,7 @@ import numpy as np
 from . import engine
 from .engine import FlowRecord, SpikeLog, Termination
 from .errors import keyboard_interrupt
-from .neurons import NeuronPair
+from .neurons import NeuronPair, as_pairs
 from .plant import Plant, as_plant
 from .progress import progress_bar
 from .result import SimulationResult, SpikeTrain
@@ -22,21 +22,6 @@ from .validation import (finite_real, non_negative_int, positive_bound, positive
 from .viz.rerun import RerunStreamer
 
 __all__ = ["Simulator", "simulate", "check_model"]
-
-
-def _pairs(pairs: Any) -> tuple[NeuronPair, ...]:
-    if isinstance(pairs, NeuronPair):
-        return (pairs,)
-    try:
-        out = tuple(pairs)
-    except TypeError:
-        raise ValueError(f"pairs must be a NeuronPair or a sequence of them, got {type(pairs).__name__}") from None
-    if not out:
-        raise ValueError("at least one NeuronPair is required")
-    for i, p in enumerate(out):
-        if not isinstance(p, NeuronPair):
-            raise ValueError(f"pairs[{i}] must be a NeuronPair, got {type(p).__name__}")
-    return out
 
 
 def check_model(plant: Plant, pairs: Sequence[NeuronPair], disturbance: Any, disturbance_matrix: Any,
@@ -144,7 +129,7 @@ def _validate(plant: Any, pairs: Any, t_final: Any, initial_state: Any, initial_
               window_start: Any, flow: Any = "auto", stop_diverged: Any = True) -> _Run:
     run = _Run()
     run.plant = plant = as_plant(plant)
-    run.pairs = pairs = _pairs(pairs)
+    run.pairs = pairs = as_pairs(pairs)
     run.t_final = t_final = positive_real(t_final, "t_final")
     run.x0 = real_vector(initial_state, plant.nstates, "initial_state")
     run.xi0 = potential_array(initial_potentials, len(pairs))

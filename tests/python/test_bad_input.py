@@ -904,3 +904,21 @@ def test_a_sweep_base_checks_as_simulate_does(changes, match):
     sim_kw = {k: v for k, v in kw.items() if k not in ("plant", "pairs")}
     with pytest.raises(ValueError, match=match):
         ns.simulate(kw["plant"], kw["pairs"], **sim_kw)
+
+
+@pytest.mark.parametrize("pairs, match", [
+    (None, "pairs must be a NeuronPair or a sequence of them, got NoneType"),
+    (3, "pairs must be a NeuronPair or a sequence of them, got int"),
+    ([], "at least one NeuronPair is required"),
+    ("ab", r"pairs\[0\] must be a NeuronPair, got str"),
+    ([ns.NeuronPair(0.5, 0.5, 0.1), 1], r"pairs\[1\] must be a NeuronPair, got int"),
+])
+def test_every_entry_point_checks_pairs_with_one_rule(pairs, match):
+    # one check (neurons.as_pairs): the same ValueError from a run, a sweep and a bound
+    plant = scalar_plant()
+    calls = [lambda: ns.simulate(plant, pairs, 1.0, [1.0]), lambda: ns.Simulator(plant, pairs, 1.0, [1.0]),
+             lambda: ns.SweepBase(plant, pairs, [1.0], t_final=1.0), lambda: ns.theory.practical_bound(plant, pairs),
+             lambda: ns.theory.analog_equivalent(plant, pairs)]
+    for call in calls:
+        with pytest.raises(ValueError, match=match):
+            call()

@@ -6,7 +6,7 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
-from ..neurons import NeuronPair
+from ..neurons import as_pairs
 from ..plant import as_plant
 from ..scenarios import Scenario
 from ..signals import PiecewiseLinear
@@ -60,9 +60,7 @@ class SweepBase:
     def __post_init__(self):
         plant = as_plant(self.plant)
         object.__setattr__(self, "plant", plant)
-        pairs = (self.pairs,) if isinstance(self.pairs, NeuronPair) else tuple(self.pairs)
-        if not pairs or not all(isinstance(p, NeuronPair) for p in pairs):
-            raise ValueError("pairs must be a NeuronPair or a non-empty sequence of them")
+        pairs = as_pairs(self.pairs)
         object.__setattr__(self, "pairs", pairs)
         object.__setattr__(self, "initial_state", real_vector(self.initial_state, plant.nstates, "initial_state"))
         object.__setattr__(self, "t_final", positive_real(self.t_final, "t_final"))

@@ -67,17 +67,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..neurons import NeuronPair
+from ..neurons import as_pairs
 from ..plant import Plant, as_plant
 
-__all__ = ["AnalogEquivalent", "analog_equivalent", "pairs_tuple"]
-
-
-def pairs_tuple(pairs) -> tuple[NeuronPair, ...]:
-    out = (pairs,) if isinstance(pairs, NeuronPair) else tuple(pairs)
-    if not out or not all(isinstance(p, NeuronPair) for p in out):
-        raise ValueError("pairs must be a NeuronPair or a non-empty sequence of NeuronPair")
-    return out
+__all__ = ["AnalogEquivalent", "analog_equivalent"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,7 +165,7 @@ def analog_equivalent(plant, pairs) -> AnalogEquivalent:
     (-4.0, -17.5)
     """
     plant = as_plant(plant)
-    pairs = pairs_tuple(pairs)
+    pairs = as_pairs(pairs)
     n, m = plant.nstates, len(pairs)
     for k, p in enumerate(pairs):
         if p.output >= plant.noutputs or p.input >= plant.ninputs:
