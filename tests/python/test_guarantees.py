@@ -58,6 +58,24 @@ def test_stiff_plant_is_tight_and_cheap():
     assert float(exact[0]) == pytest.approx(7.515, rel=1e-4) and float(exact[1]) == pytest.approx(3.99, rel=1e-4)
 
 
+def test_stiff_plant_transient_follows_each_mode():
+    """The bounds for all t on the stiff plant: decoupled loops, potentials at 0, so w0 = x0 and each
+    state's free response is x0_k e^{lam_k t} exactly (a Lyapunov envelope gave the fast state 451)."""
+    plant, pairs = _stiff_loop()
+    x0 = [1.0, -1.0]
+    b = bd.practical_bound(plant, pairs, initial_state=x0)
+    exact = _decoupled_exact(plant, pairs)
+    mp.mp.dps = 40
+    for u, e, x in zip(b.uniform, exact, x0):  # |x_k(t)| <= ultimate_k + |x0_k| e^{lam_k t}
+        assert u == pytest.approx(float(e + abs(mp.mpf(x))), rel=1e-9)
+    # the slow state's free response |x0_1| e^{-0.001 t} is within 1% of |x|_inf's bound at ln(1/0.0752..)/0.001
+    settle = mp.log(abs(mp.mpf(x0[0])) / (mp.mpf(b.settle_rtol) * mp.mpf(float(b.ultimate_inf)))) / mp.mpf("0.001")
+    assert b.settling_time == pytest.approx(float(settle), rel=1e-6)
+    run = ns.simulate(plant, pairs, 5.0, x0)
+    dense = np.abs(run.sample(np.linspace(0.0, 5.0, 100_001)).states).max(axis=1)
+    assert np.all(dense <= b.uniform) and not b.check(run).violated
+
+
 @pytest.mark.parametrize("fast", [1e2, 1e4, 1e6, 1e8])
 def test_l1_cost_does_not_grow_with_stiffness(fast):
     """A_cl = diag(-0.001, -fast): the pieces proved stay few, the norms exact to rtol."""
@@ -212,7 +230,10 @@ def test_check_sees_peaks_between_jumps():
     assert c.ok
     assert np.all(c.observed_after_upper >= true_peak)            # proved sup >= the dense samples'
     assert np.all(c.observed_after <= true_peak * (1 + 1e-12))    # and attained at samples
-    assert np.all(c.observed_after_upper <= true_peak * (1 + 1e-3))
+    # and close to it: the proved sup covers the whole flow interval that straddles the settling
+    # time, so it is compared with the peak from one sample spacing before it
+    wider = res.sample(np.linspace(b.settling_time - c.spacing, res.t_end, 200_001)).states
+    assert np.all(c.observed_after_upper <= np.abs(wider).max(axis=1) * (1 + 1e-3))
     assert np.max(true_peak / np.maximum(sides, 1e-300)) > 1.01   # jump sides alone miss it
     # A bound between the jump-side maximum and the true peak is reported violated.
     lim = float((sides.max() + true_peak.max()) / 2)

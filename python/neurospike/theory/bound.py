@@ -37,7 +37,8 @@ test and ``(I - Gamma)^{-1}`` likewise; the double printed is rounded outwards, 
 (a repeated one within it), the L1 norms come from :mod:`neurospike.theory.l1`'s march and the
 result says so (``rigorous=False``, "computed, with an error estimate"). The transient bound,
 the uniform bound, the settling time and the dwell times are computed in floating point (from
-the rigorous constants, a Lyapunov matrix and the free response): computed, with rounding
+the rigorous constants, a Lyapunov matrix and the free response mode by mode,
+:mod:`neurospike.theory.free`): computed, with rounding
 errors far below the 1e-9 relative tolerance of the checks.
 """
 
@@ -53,6 +54,7 @@ from ..plant import as_plant
 from ..signals import PiecewiseLinear
 from .analog import AnalogEquivalent, analog_equivalent
 from .arc_check import BoundCheck, check_run
+from .free import envelope, free_response
 from .l1 import dual_norms, l1_norms, lyapunov_certificate, p_norms
 from . import l1_modal as lm
 
@@ -88,28 +90,15 @@ def signal_bound(signal, channels: int, name: str, t_end: float | None = None) -
     return vals.astype(float)
 
 
-def _free_response(A: np.ndarray, w0: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``e^{A t} w0`` for many t >= 0, shape (T, n): powers of ``e^{A h}`` times a Taylor series.
-
-    The fallback when A has no modal form: one expm and one matrix-vector product per step
-    h = 0.5/||A||; the remainder ``r < h`` is summed to 24 terms (``||A r|| <= 0.5``).
-    """
-    import scipy.linalg as sla  # a fifth of a second to import: only where used
-
-    h = 0.5 / max(float(np.linalg.norm(A, 2)), 1e-300)
-    k = np.floor(t / h).astype(np.int64)
-    r = t - k * h
-    Phi = sla.expm(A * h)
-    ws = np.empty((int(k.max(initial=0)) + 1, A.shape[0]))
-    ws[0] = w0
-    for i in range(1, ws.shape[0]):
-        ws[i] = Phi @ ws[i - 1]
-    term = ws[k]
-    out = term.copy()
-    for j in range(1, 25):
-        term = (term @ A.T) * (r / j)[:, None]
-        out += term
-    return out
+def _first_below(ok, t_hi: float) -> float:
+    """The least t in [0, t_hi] with ok(t) (ok monotone, true at t_hi) to 1e-9 relative; t_hi if inf."""
+    if not math.isfinite(t_hi) or ok(0.0):
+        return 0.0 if ok(0.0) else t_hi
+    lo, hi = 0.0, t_hi
+    while hi - lo > 1e-9 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+    return hi
 
 
 def _dwell(mu: float, delta: float, Y: float) -> float:
@@ -523,49 +512,36 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
     W = np.array([wbar[p.output] for p in eq.pairs])
     w0 = eq.eta(xs, xis) - eta_inf
     Kenv = dual_norms(Cout, np.linalg.inv(P)) * float(np.sqrt(max(w0 @ P @ w0, 0.0)))  # |C_r e^{At} w0| <= K_r e^{-bt}
+    env = envelope(enc, Cout, w0, Kenv, beta)  # sup_{s >= t} |C_r e^{A s} w0| <= env(t)_r
     Minv = np.eye(m) if eq.symmetric else np.maximum(np.linalg.inv(np.eye(m) - V[n:]), 0.0)
-    Y0 = Minv @ (a_inf[n:] + W + Kenv[n:])
-    uniform = a_inf[:n] + Kenv[:n] + V[:n] @ Y0
+    Y0 = Minv @ (a_inf[n:] + W + env(0.0)[n:])
+    uniform = a_inf[:n] + env(0.0)[:n] + V[:n] @ Y0
     target = U[:n] + settle_rtol * U[:n].max()  # relative to |x|_inf: a state may have U_i ~ 0
     if eq.symmetric:  # no r: the transient part is the exact free response, decaying like e^{-beta t}
         steps_x, S = np.zeros((1, n)), math.inf
         with np.errstate(divide="ignore"):
             settle = float(np.max(np.maximum(np.log(Kenv[:n] / (target - U[:n])), 0.0))) / beta
+        settle = _first_below(lambda t: bool(np.all(env(t)[:n] <= target - U[:n])), settle)
     else:
-        steps_x, S, settle = _restart_steps(eq, P, beta, a_inf, a_inf[n:] + W, Kenv, V, Y0, target, n)
+        steps_x, S, settle = _restart_steps(eq, P, beta, a_inf, a_inf[n:] + W, env, V, Y0, target, n)
     dwell = np.array([[_dwell(mu[k, l], dl[k, l], Y0[k]) for l in (0, 1)] for k in range(m)])
 
     def dwell_after(t0):
-        Y = np.minimum(Y0, a_inf[n:] + W + Kenv[n:] * math.exp(-beta * t0) + V[n:] @ Y0)
+        Y = np.minimum(Y0, a_inf[n:] + W + env(t0)[n:] + V[n:] @ Y0)
         return np.array([[_dwell(mu[k, l], dl[k, l], Y[k]) for l in (0, 1)] for k in range(m)])
 
     def step(t):
         idx = np.minimum(np.floor(np.asarray(t) / S).astype(np.int64), len(steps_x) - 1)
         return steps_x[idx].T
 
-    free = _free(enc, A, w0, n)
+    free = free_response(enc, A, w0)
     parts = {"z_inf": z_inf, "const": a_inf[:n] - np.abs(z_inf[:n]), "w0": w0, "step": step, "free": free,
              "P": P, "Kenv": Kenv, "steps": steps_x, "S": S, "dwell_after": dwell_after}
     return PracticalBound(uniform=uniform, dwell_time=dwell, settling_time=settle, initial_state=x0,
                           initial_potentials=xi0, _parts=parts, **common)
 
 
-def _free(enc, A, w0, n):
-    """t -> e^{A_cl t} w0 (n, T): from the modal form when Arb found one (any stiffness), else a march."""
-    if enc is None:
-        return lambda t: _free_response(A, w0, np.asarray(t, dtype=float)).T
-    lam = np.array([complex(v.mid()) for v in enc.eig])
-    R = lm._cfloat(enc.right)
-    c = lm._cfloat(enc.left) @ w0
-
-    def free(t):
-        t = np.asarray(t, dtype=float)
-        return (R @ (c[:, None] * np.exp(np.outer(lam, t)))).real
-
-    return free
-
-
-def _restart_steps(eq, P, beta, a_inf, a_y, Kenv, V, Y0, target, n, max_restarts: int = 4000):
+def _restart_steps(eq, P, beta, a_inf, a_y, env, V, Y0, target, n, max_restarts: int = 4000):
     """Decaying bound on the r-response of the x rows: ``steps[k]`` holds for t >= k S (module doc, 5).
 
     With ``Y_k >= sup_{t >= kS} |yt|``: ``Y_k <= A_k + Gamma Y_{k-1} + sum_{j<k-1} T q^{k-1-j} Y_j``
@@ -582,18 +558,19 @@ def _restart_steps(eq, P, beta, a_inf, a_y, Kenv, V, Y0, target, n, max_restarts
         S = -math.log(q) / beta
         Ys, acc = [Y0], np.zeros(m)
         steps = [V[:n] @ Y0]
-        settle = 0.0 if np.all(a_inf[:n] + Kenv[:n] + steps[0] <= target) else math.inf
+        settle = 0.0 if np.all(a_inf[:n] + env(0.0)[:n] + steps[0] <= target) else math.inf
         for k in range(1, max_restarts):
-            Ak = a_y + Kenv[n:] * math.exp(-beta * k * S)
+            ek = env(k * S)
+            Ak = a_y + ek[n:]
             Yk = np.minimum(Ys[-1], Ak + Gam @ Ys[-1] + Ty @ acc)
             steps.append(np.minimum(steps[-1], V[:n] @ Ys[-1] + Tc[:n] @ acc))
             acc = q * (acc + Ys[-1])
             Ys.append(Yk)
-            if settle == math.inf and np.all(a_inf[:n] + Kenv[:n] * math.exp(-beta * k * S) + steps[-1] <= target):
+            if settle == math.inf and np.all(a_inf[:n] + ek[:n] + steps[-1] <= target):
                 settle = k * S
             # Converged: later restarts would only lower the bound by rounding-level amounts, and
             # the last step stays valid for all later t.
-            if np.allclose(Yk, Ys[-2], rtol=1e-10, atol=0) and Kenv.max() * math.exp(-beta * k * S) < 1e-10 * a_inf.max():
+            if np.allclose(Yk, Ys[-2], rtol=1e-10, atol=0) and ek.max() < 1e-10 * a_inf.max():
                 break
         if best is None or settle < best[2]:
             best = (np.array(steps), S, settle)
