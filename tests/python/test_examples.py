@@ -17,7 +17,7 @@ SCENARIOS = sorted(EXAMPLES.glob("*.toml"))
 SCRIPTS = sorted(p for p in EXAMPLES.glob("*.py") if not p.name.startswith("_"))
 # neurospike guarantee's exit status for each scenario: 0 guaranteed and satisfied (paper_noisy:
 # under its disturbance and noise), 4 not checked (the 300 s quadruple-tank run ends before the
-# bound's settling time, 535 s)
+# bound's settling time, 407 s)
 GUARANTEE_STATUS = {"paper": 0, "dc_motor": 0, "quadruple_tank": 4, "paper_noisy": 0}
 
 
