@@ -139,3 +139,29 @@ def test_rates_streamed_in_chunks_equal_the_table_in_memory(tmp_path):
     for col in ("spikes_window", "spike_rate", "pair0.spike_rate1", "pair0.spike_rate2"):
         np.testing.assert_array_equal(streamed[col].to_numpy(dtype=float), table[col].to_numpy(dtype=float))
     assert list(table["spikes_window"]) == [47, 61, 21, 44, 9, 21]
+
+
+def test_the_eventual_rate_bound_is_rounded_the_safe_way():
+    """tau = -ln(1 - mu Delta / Y) / mu against mpmath at 50 digits, from the bound on |y| itself:
+    the dwell time is never above it and the rate never below (plain floating point lands on
+    either side of the exact value, about half the time each)."""
+    mp = need_module("mpmath").mp
+    mp.dps = 50
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(40):
+        a, delta = float(rng.uniform(-1.0, 2.0)), float(rng.uniform(0.01, 0.3))
+        pair = ns.NeuronPair(alpha=float(rng.uniform(1.2, 4.0)) * (a + 1.0) * delta, mu=float(rng.uniform(0.01, 2.0)),
+                             delta=delta)
+        b = practical_bound(ns.Plant([[a]], [[1.0]], [[1.0]]), pair)
+        assert b.covered and b.rigorous
+        Y, mu = mp.mpf(float(b.ultimate_output[0])), mp.mpf(pair.mu[0])  # the enclosure's upper end
+        if mu * mp.mpf(delta) >= Y:  # the leak outweighs what the neuron can integrate
+            assert np.all(b.dwell_time_ultimate == math.inf) and rate_bound(b).total == 0.0
+            continue
+        checked += 1
+        tau = -mp.log(1 - mu * mp.mpf(delta) / Y) / mu
+        assert np.all(b.dwell_time_ultimate <= float(tau)) and mp.mpf(float(b.dwell_time_ultimate[0, 0])) <= tau
+        rb = rate_bound(b)
+        assert mp.mpf(float(rb.total)) >= 2 / tau and np.all(rb.per_neuron >= float(1 / tau))
+    assert checked >= 30

@@ -123,8 +123,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
         tab.add_row("certified ultimate bound", f"{d.bound.ultimate_inf:.6g}")
         tab.add_row(f"spike rate, t ∈ [{d.window[0]:g}, {d.window[1]:g}]",
                     f"{d.spike_rate:.6g} /s  ({d.spikes_window} spikes)")
-        tab.add_row("certified spike rate", f"<= {d.rate_bound.total:.6g} /s eventually, "
-                                            f"<= {d.rate_bound.total_window:.6g} /s in the window")
+        tab.add_row("spike rate bound", f"<= {d.rate_bound.total:.6g} /s eventually (certified), "
+                                        f"<= {d.rate_bound.total_window:.6g} /s in the window (computed)")
         tab.add_row("gain multiplier, leak, threshold", f"{d.gain_scale:.4g}, {d.leak:.4g}, {d.threshold:.6g}")
         for k, p in enumerate(d.pairs):
             tab.add_row(f"  pair {k} (output {p.output} -> input {p.input})",

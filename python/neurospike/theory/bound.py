@@ -101,6 +101,22 @@ def _first_below(ok, t_hi: float) -> float:
     return hi
 
 
+def _dwell_below(mu: float, delta: float, Y: float) -> float:
+    """A double <= the dwell time of item 6, in Arb: tau grows with mu Delta / Y, and Y is an upper
+    bound already (the certified rate bounds are 1 / tau, :mod:`neurospike.theory.rate`)."""
+    fl = lm._flint()
+    arb = fl.arb
+    if not Y > 0:
+        return math.inf
+    with lm.precision(128):
+        r = arb(mu) * arb(delta) / arb(Y)
+        if r.lower() >= 1:
+            return math.inf
+        r_lo = arb(max(lm.lower(r), 0.0))  # tau(r) >= tau(r_lo)
+        tau = arb(delta) / arb(Y) if mu == 0 else -(-r_lo).log1p() / arb(mu)
+        return max(lm.lower(tau), 0.0)
+
+
 def _dwell(mu: float, delta: float, Y: float) -> float:
     """Least time for a potential to charge 0 -> delta with xi' <= -mu xi + Y (module doc, 6)."""
     if not Y > 0:
@@ -493,7 +509,7 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
     z_inf = Cout @ eta_inf + np.vstack([eq.F, eq.C_y @ eq.F]) @ half
     mu = np.array([p.mu for p in eq.pairs], dtype=float)
     dl = eq.delta.reshape(m, 2)
-    dwell_ult = np.array([[_dwell(mu[k, l], dl[k, l], Yt[k]) for l in (0, 1)] for k in range(m)])
+    dwell_ult = np.array([[_dwell_below(mu[k, l], dl[k, l], Yt[k]) for l in (0, 1)] for k in range(m)])
     method = ("L1 peak-to-peak gain of the analogue equivalent ("
               + ("impulse-response integrals enclosed in Arb" if enc is not None
                  else "impulse-response integrals from a floating-point march") + ")")

@@ -1,4 +1,4 @@
-r"""A certified upper bound on the spike rate, from the dwell times of the practical bound.
+r"""Upper bounds on the spike rate, from the dwell times of the practical bound.
 
 A minimum time between consecutive spikes of one neuron is a maximum rate. With the dwell
 time ``tau_kl`` of :class:`~neurospike.theory.PracticalBound` (item 6 of
@@ -8,13 +8,16 @@ its threshold while ``|yt| <= Y``):
 * **eventually** (``dwell_time_ultimate``, from the ultimate bound on ``|yt|``): the long-run
   rate of neuron ``(k, l)``, ``limsup_{T -> inf} N_kl(t, t + T) / T``, is at most
   ``1 / tau_kl``. This holds for every initial state (the ultimate bound is global) and is
-  the *certified steady-state rate*.
+  the *certified steady-state rate*: with a rigorous bound (``bound.rigorous``) tau is a lower
+  bound computed in Arb from the enclosed sup of ``|yt|``, and ``1 / tau`` and the sum over
+  neurons are rounded upwards.
 * **over a window** ``[t0, t1]`` of length ``L`` (needs the initial state:
   :meth:`~neurospike.theory.PracticalBound.dwell_time_after` ``(t0)``, from the transient
   bound on ``|yt|`` after ``t0``): neuron ``(k, l)`` fires at most ``floor(L / tau) + 1`` times
   in it, the first possibly at ``t0`` (its potential may have charged before). This bounds the
   window rate of :func:`neurospike.arc.spike_rates`, which a run's ``summary()["spike_rate"]``
-  reports, for every run from that initial state.
+  reports, for every run from that initial state. The transient bound it uses is computed in
+  floating point (:mod:`neurospike.theory.bound`), so this one is computed, not certified.
 
 A neuron whose leak outweighs what it can integrate (``mu Delta >= Y``) has an infinite dwell
 time: rate 0 eventually, at most one spike in a window.
@@ -35,19 +38,20 @@ __all__ = ["RateBound", "rate_bound"]
 
 @dataclass(frozen=True, eq=False)
 class RateBound:
-    """Certified upper bounds on spikes per second (module docstring).
+    """Upper bounds on spikes per second (module docstring).
 
     Attributes
     ----------
     per_neuron : ndarray (m, 2)
-        ``1 / dwell_time_ultimate``: bound on each neuron's long-run rate (inf when the bound
-        is not covered).
+        ``1 / dwell_time_ultimate`` rounded up: bound on each neuron's long-run rate (inf when
+        the bound is not covered); certified when the practical bound is rigorous.
     total : float
-        Their sum: bound on the loop's long-run rate.
+        Their sum, rounded up: bound on the loop's long-run rate.
     window : (float, float) or None
         The window of the finite-window bounds below (None: not asked, or no initial state).
     per_neuron_window : ndarray (m, 2) or None
-        ``(floor(L / tau) + 1) / L`` with ``tau`` the dwell time after ``window[0]``.
+        ``(floor(L / tau) + 1) / L`` with ``tau`` the dwell time after ``window[0]`` (computed
+        from the transient bound, in floating point).
     total_window : float
         Their sum (NaN without a window).
     """
@@ -59,9 +63,9 @@ class RateBound:
     total_window: float
 
     def __str__(self) -> str:
-        s = f"certified spike rate: at most {self.total:.6g} /s eventually"
+        s = f"spike rate: at most {self.total:.6g} /s eventually"
         if self.window is not None:
-            s += f", {self.total_window:.6g} /s over t in [{self.window[0]:g}, {self.window[1]:g}]"
+            s += f", {self.total_window:.6g} /s over t in [{self.window[0]:g}, {self.window[1]:g}] (computed)"
         return s
 
 
@@ -73,7 +77,7 @@ def _window_rate(tau: np.ndarray, length: float) -> np.ndarray:
 
 
 def rate_bound(bound: PracticalBound, window: tuple[float, float] | None = None) -> RateBound:
-    """The certified spike-rate bounds of a practical bound (module docstring).
+    """The spike-rate bounds of a practical bound (module docstring).
 
     Parameters
     ----------
@@ -104,15 +108,16 @@ def rate_bound(bound: PracticalBound, window: tuple[float, float] | None = None)
                          (float(window[0]), float(window[1])), per_neuron_window=None if window is None else inf,
                          total_window=math.nan if window is None else math.inf)
     with np.errstate(divide="ignore"):
-        per = 1.0 / np.asarray(bound.dwell_time_ultimate, dtype=float)
+        per = np.nextafter(1.0 / np.asarray(bound.dwell_time_ultimate, dtype=float), math.inf)
+    per = np.where(np.asarray(bound.dwell_time_ultimate) == math.inf, 0.0, per)  # 1 / inf is exact
+    total = math.nextafter(math.fsum(per.ravel()), math.inf) if np.any(per) else 0.0
     if window is None:
-        return RateBound(per_neuron=per, total=float(per.sum()), window=None, per_neuron_window=None,
-                         total_window=math.nan)
+        return RateBound(per_neuron=per, total=total, window=None, per_neuron_window=None, total_window=math.nan)
     t0, t1 = (float(w) for w in window)
     if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1):
         raise ValueError(f"window must be (t0, t1) with 0 <= t0 < t1, got {window!r}")
     if bound.initial_state is None:
         raise ValueError("a window's rate bound needs the initial state: practical_bound(..., initial_state=x0)")
     per_w = _window_rate(bound.dwell_time_after(t0), t1 - t0)
-    return RateBound(per_neuron=per, total=float(per.sum()), window=(t0, t1), per_neuron_window=per_w,
+    return RateBound(per_neuron=per, total=total, window=(t0, t1), per_neuron_window=per_w,
                      total_window=float(per_w.sum()))
