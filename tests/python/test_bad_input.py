@@ -18,7 +18,7 @@ at t_end after a final jump, the initial state beyond state_bound, max_jumps bey
 complex sample times.
 
 Run time: ~13 s, most of it the memory check (1.1e7 spikes, ~5 s), the Ctrl-C children and
-the hang probes (run concurrently, 6 s budget).
+the hang probes (run concurrently, their steps counted).
 """
 
 import json
@@ -620,7 +620,7 @@ def test_diverging_runs_stop_with_a_clear_cause():
 
 
 # --------------------------------------------------------------------------
-# hangs: runs that never finish (probed concurrently, 6 s budget)
+# hangs: runs that never finish (probed concurrently, counted in steps)
 # --------------------------------------------------------------------------
 HANG_PROBES = {
     # reported bug: an output ~1e-30 next to leaking potentials (mu > 0) makes every step
@@ -629,15 +629,15 @@ HANG_PROBES = {
     # first_nonpositive returns a "zero" at its floor width, step after step.
     "tiny output next to leaking potentials": """
         import neurospike as ns
-        r = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
-                        1.0, [1e-30], initial_potentials=[[0.3, 0.2]])
-        print(r.termination.name)
+        s = ns.Simulator(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
+                         1.0, [1e-30], initial_potentials=[[0.3, 0.2]])
+        print(s.advance_to(1.0).name, s.steps)
     """,
     "tiny output, A = 0": """
         import neurospike as ns
-        r = ns.simulate(ns.Plant([[0.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
-                        1.0, [1e-100], initial_potentials=[[0.3, 0.2]])
-        print(r.termination.name)
+        s = ns.Simulator(ns.Plant([[0.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
+                         1.0, [1e-100], initial_potentials=[[0.3, 0.2]])
+        print(s.advance_to(1.0).name, s.steps)
     """,
     # reported: the step is 1 / ||M||_inf (A, mu and |C| rows), so a huge leak or output gain
     # needs ~1e300 steps; nothing rejects it (a clear ValueError, or a step budget, expected)
@@ -671,7 +671,11 @@ HANG_PROBES = {
             print("ValueError", e)
     """,
 }
-HANG_BUDGET = 6.0
+# Only a hang guard, never an assertion: a probe that hung before its fix (steps of 1e-21 s,
+# or 1e300 of them) is caught by its step count or its refusal; the guard keeps a regression
+# from hanging the suite.
+HANG_GUARD = 120.0
+MAX_STEPS = 100  # the tiny-output probes take 2 steps to t_final = 1
 
 
 # Imported before the clock starts: importing the package (python-control, scipy) takes
@@ -687,7 +691,7 @@ def hang_outcomes():
     for name, p in procs.items():  # wait for every import (a failure to import shows below)
         assert p.stdout is not None
         p.stdout.readline()
-    deadline = time.monotonic() + HANG_BUDGET
+    deadline = time.monotonic() + HANG_GUARD
     out = {}
     for name, p in procs.items():
         try:
@@ -710,12 +714,13 @@ def hang_outcomes():
 def test_no_hang(hang_outcomes, name):
     # all of these hung before the fixes of 5468279; now they finish, the huge ones refused
     state, rc, so, se = hang_outcomes[name]
-    assert state == "done", f"{name}: still running after {HANG_BUDGET} s"
+    assert state == "done", f"{name}: still running after {HANG_GUARD} s"
     assert rc == 0, se
     if "huge" in name or "inf" in name:
         assert so.startswith("ValueError"), so
     else:
-        assert so in ("T_FINAL", "MAX_JUMPS"), so
+        term, steps = so.split()
+        assert term == "T_FINAL" and 0 < int(steps) <= MAX_STEPS, so
 
 
 # --------------------------------------------------------------------------
