@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import mpmath as mp
 import numpy as np
@@ -19,6 +20,7 @@ from neurospike.theory import bound as bd
 from neurospike.theory import l1_modal
 
 PAPER_PLANT = ns.Plant([[1.0]], [[1.0]], [[1.0]])
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 # --------------------------------------------------------------------------- stiff plants
@@ -320,3 +322,26 @@ def test_theorem_1_is_not_counted_on_disturbed_runs(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["theorem1_applies_to_run"] is False
     assert doc["practical_bound"]["disturbance_bound"][0] > 0 and doc["status"] == "guaranteed" and rc == 0
+
+
+def test_guarantee_for_signal_bounds_given_on_the_command_line(tmp_path, capsys):
+    """--disturbance-bound and --noise-bound: a guarantee for every signal within them, checked
+    against the scenario's run (within them too, or the command refuses before running)."""
+    clean = _toml(tmp_path, "clean.toml", SCALAR.format(t=10.0, x0=20.0, extra=""))
+    rc = main(["guarantee", clean, "--json", "--disturbance-bound", "0.05", "--noise-bound", "0.01"])
+    doc = json.loads(capsys.readouterr().out)
+    b = bd.practical_bound(PAPER_PLANT, ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), [20.0], disturbance=0.05,
+                           noise=0.01)
+    assert rc == 0 and doc["status"] == "guaranteed"
+    assert doc["practical_bound"]["disturbance_bound"] == [0.05] and doc["practical_bound"]["noise_bound"] == [0.01]
+    assert doc["practical_bound"]["ultimate_inf"] == b.ultimate_inf > 0.9375  # above the signal-free bound
+    # the signal-free run is checked against that bound, not against a new one without signals
+    assert b.check(ns.simulate(PAPER_PLANT, ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), 10.0, [20.0])).bound is b
+    # the scenario's own disturbance reaches 0.1: a bound of 0.05 contradicts it (bad input, before the run)
+    rc = main(["guarantee", str(EXAMPLES / "paper_noisy.toml"), "--disturbance-bound", "0.05"])
+    assert rc == 2 and "above the bound" in capsys.readouterr().err
+    for bad in ("-1", "x", "inf"):
+        assert main(["guarantee", clean, "--noise-bound", bad]) == 2
+        assert "--noise-bound: expected" in capsys.readouterr().err
+    rc = main(["guarantee", clean, "--noise-bound", "0.1,0.2"])
+    assert rc == 2 and "noise needs 1 channel(s), got 2" in capsys.readouterr().err

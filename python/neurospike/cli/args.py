@@ -43,6 +43,17 @@ def pos_float(s: str) -> float:
     return v
 
 
+def bounds(s: str) -> list[float]:
+    """Comma-separated finite numbers >= 0 (one per channel, or one for all)."""
+    try:
+        vals = [float(v) for v in s.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers >= 0 separated by commas, got {s!r}") from None
+    if not all(math.isfinite(v) and v >= 0 for v in vals):
+        raise argparse.ArgumentTypeError(f"expected finite numbers >= 0, got {s!r}")
+    return vals
+
+
 def real(s: str) -> float:
     try:
         return float(s)

@@ -25,9 +25,10 @@ from ..progress import progress_bar
 from ..result import SimulationResult
 from ..scenarios import Scenario, builtin_scenarios, load_scenario
 from ..storage import save
+from ..theory.bound import signal_bound
 from ..viz import log_to_rerun, plot_run
 from ..viz.rerun import flush_recording
-from .args import json_safe, nonneg_int, one_line, port, pos_float, real
+from .args import bounds, json_safe, nonneg_int, one_line, port, pos_float, real
 from .sinks import open_recording
 
 __all__ = ["summarize", "add_run_parsers", "DEFAULT_MAX_ROWS"]
@@ -317,6 +318,7 @@ def _cmd_guarantee(args: argparse.Namespace) -> int:
     """
     sc = _load(args.scenario)
     x0 = sc.x0()
+    disturbance, noise = _signal_bounds(sc, args.disturbance_bound, args.noise_bound)
     try:
         report = theory.guarantee_for(sc.plant, sc.pairs, x0=float(abs(x0[0])) if x0.size == 1 else None)
         theorem_error = None
@@ -327,8 +329,7 @@ def _cmd_guarantee(args: argparse.Namespace) -> int:
     # predicts about runs like this one.
     emp = theory.empirical(run, steady_from=sc.steady_state[0]) if report is not None else None
     bound = theory.practical_bound(sc.plant, list(sc.pairs), x0, sc.initial_potentials,
-                                   disturbance=sc.disturbance, disturbance_matrix=sc.disturbance_matrix,
-                                   noise=sc.noise)
+                                   disturbance=disturbance, disturbance_matrix=sc.disturbance_matrix, noise=noise)
     check = bound.check(run) if bound.covered else None
 
     verdicts = []
@@ -389,6 +390,28 @@ def _cmd_guarantee(args: argparse.Namespace) -> int:
            NOT_CHECKED: "not checked: nothing is violated, but the run is too short to check every guarantee "
                         "that applies (it ends before the settling time)"}[status])
     return status
+
+
+def _signal_bounds(sc: Scenario, v: list[float] | None, w: list[float] | None) -> tuple[Any, Any]:
+    """(disturbance, noise) for the practical bound: the scenario's signals, or the bounds given on
+    the command line, which must hold for the scenario's own signals (checked before the run)."""
+    E = sc.disturbance_matrix if sc.disturbance_matrix is not None else sc.plant.B
+    out = []
+    for given, signal, channels, opt, name in ((v, sc.disturbance, E.shape[1], "--disturbance-bound", "disturbance"),
+                                               (w, sc.noise, sc.plant.noutputs, "--noise-bound", "noise")):
+        if given is None:
+            out.append(signal)
+            continue
+        try:
+            limit = signal_bound(given, channels, name)
+        except ValueError as e:
+            raise CliError(f"{opt}: {one_line(e)}") from None
+        if signal is not None:
+            sup = signal_bound(signal, channels, name, t_end=float(sc.t_final))
+            if np.any(sup > limit):
+                raise CliError(f"{opt}: the scenario's {name} reaches {sup.tolist()}, above the bound {limit.tolist()}")
+        out.append(limit)
+    return out[0], out[1]
 
 
 def add_run_parsers(sub: Any) -> None:
@@ -454,4 +477,10 @@ def add_run_parsers(sub: Any) -> None:
                                "ends before the settling time)")
     gu.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     gu.add_argument("--json", action="store_true", help="print as JSON")
+    gu.add_argument("--disturbance-bound", type=bounds, metavar="V[,V...]",
+                    help="guarantee for every disturbance with |v_c| <= V (one value, or one per channel; through "
+                         "the scenario's disturbance matrix, else B) instead of the scenario's own signal's sup")
+    gu.add_argument("--noise-bound", type=bounds, metavar="W[,W...]",
+                    help="guarantee for every measurement noise with |w_o| <= W (one value, or one per output) "
+                         "instead of the scenario's own noise's sup")
     gu.set_defaults(func=_cmd_guarantee)

@@ -219,7 +219,8 @@ class PracticalBound:
         """Check a run of the same loop against this bound on its whole arc (see :func:`check_run`).
 
         The run's own initial state, potentials and signals are used: a new bound is computed
-        if they differ from this one's, or if the run's signals exceed the sups assumed here.
+        if they differ from this one's, or if the run's signals exceed the sups assumed here (a
+        run without a signal is within every bound on it).
 
         Raises
         ------
@@ -236,7 +237,7 @@ class PracticalBound:
             E = p.B
         vrun = signal_bound(result.disturbance, 0 if E is None else E.shape[1], "disturbance", result.t_end)
         wrun = signal_bound(result.noise, p.noutputs, "noise", result.t_end)
-        same_E = (E is None and not np.any(self.disturbance_bound)) or (
+        same_E = E is None or (
             E is not None and self.disturbance_matrix is not None and np.array_equal(E, self.disturbance_matrix)
             and bool(np.all(vrun <= self.disturbance_bound)))
         if (self.initial_state is None or not np.array_equal(result.initial_state, self.initial_state)
