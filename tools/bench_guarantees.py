@@ -8,8 +8,9 @@ a quarter of them asymmetric), started at |x0|_inf = 50, run until 1.2 x its set
 exact samples and a proved sup between them). With ``--signals`` every run also has a random
 piecewise-linear disturbance through a random E and measurement noise on every output, and the
 bound is computed for their sups. Reported: violations (must be 0), runs the check could not
-decide, the worst transient ratio (proved and sampled), and bound / observed after settling
-for the open-loop unstable plants (where spiking persists): median and 90th percentile.
+decide, the worst transient ratio (proved and sampled), and bound / observed after settling:
+median and 90th percentile for the open-loop unstable plants (where spiking persists) and for
+every plant whose ultimate bound was checked.
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ def random_loop(rng, signals: bool):
 def run(plants: int, seed: int, signals: bool) -> dict:
     rng = np.random.default_rng(seed)
     done, skipped, violations, undecided, short = 0, 0, 0, 0, 0
-    ratios, sampled, tight, t_bound, t_check, rigorous = [], [], [], [], [], 0
+    ratios, sampled, tight, tight_all, t_bound, t_check, rigorous = [], [], [], [], [], [], 0
     missed = []  # multi-state runs: how far below the dense-arc peak the jump sides alone stay
     while done < plants:
         plant, pairs, x0, sig = random_loop(rng, signals)
@@ -84,18 +85,22 @@ def run(plants: int, seed: int, signals: bool) -> dict:
         undecided += (c.status == "not checked") and c.ultimate_checked
         ratios.append(c.max_transient_ratio)
         sampled.append(c.max_transient_ratio_sampled)
-        if c.ultimate_checked and np.max(np.linalg.eigvals(plant.A).real) > 0 and np.isfinite(c.tightness):
-            tight.append(c.tightness)
+        if c.ultimate_checked and np.isfinite(c.tightness):
+            tight_all.append(c.tightness)
+            if np.max(np.linalg.eigvals(plant.A).real) > 0:
+                tight.append(c.tightness)
         if plant.nstates > 1 and c.ultimate_checked and np.max(c.observed_after) > 0:
             arc = res.hybrid_arc()
             sides = np.abs(arc.states[:, arc.time >= c.settling_time]).max()
             missed.append(1.0 - sides / float(np.max(c.observed_after)))
-    t = np.array(tight)
+    t, ta = np.array(tight), np.array(tight_all)
     return {"plants": done, "signals": signals, "not_covered": skipped, "violations": violations,
             "undecided": undecided, "ended_before_settling": short, "rigorous": rigorous,
             "worst_transient_ratio_proved": float(max(ratios)), "worst_transient_ratio_sampled": float(max(sampled)),
             "tightness_unstable_count": int(t.size), "tightness_median": float(np.median(t)),
             "tightness_p90": float(np.percentile(t, 90)), "tightness_max": float(t.max()),
+            "tightness_all_count": int(ta.size), "tightness_all_median": float(np.median(ta)),
+            "tightness_all_p90": float(np.percentile(ta, 90)),
             "multi_state_runs": len(missed), "jump_sides_miss_over_1pct": int(np.sum(np.array(missed) > 0.01)),
             "jump_sides_miss_max": float(max(missed, default=0.0)),
             "bound_seconds_median": float(np.median(t_bound)), "check_seconds_median": float(np.median(t_check))}
