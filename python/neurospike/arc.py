@@ -212,15 +212,29 @@ def ultimate_bound(run: Run, window: tuple[float, float], *, turning_points: boo
             raise ValueError(f"a run without an event log has its bound over [{run.metrics['window_start']}, t_end] "
                              f"only, not over [{t0}, {t1}]; simulate with record_events=True")
         return np.full(n, float(run.metrics["max_abs_x_window"]))
-    time, _, states = jump_sides(run)
-    inside = (time >= t0) & (time <= t1)
-    bound = np.abs(states[:, inside]).max(axis=1, initial=0.0)
+    bound = _arc_points_max(run, t0, t1, n)
     if not bound_is_exact(run) and t1 > t0:
         grid = np.linspace(t0, t1, BOUND_SAMPLES)
         sampled = run.sample(grid).states
         bound = np.maximum(bound, np.abs(sampled).max(axis=1))
         if turning_points:
             bound = np.maximum(bound, _turning_points(run, grid, sampled, bound))
+    return bound
+
+
+def _arc_points_max(run: Run, t0: float, t1: float, n: int) -> np.ndarray:
+    """max ``|x_i|`` over the arc's points in ``[t0, t1]`` (those of :func:`jump_sides`): only the
+    spikes inside are read, so that a window of a long run costs its share of the run."""
+    s = run.spikes
+    t = np.asarray(s.time, dtype=float).reshape(-1)
+    lo, hi = int(np.searchsorted(t, t0, side="left")), int(np.searchsorted(t, t1, side="right"))
+    bound = np.zeros(n)
+    if hi > lo:
+        for side in (s.state_before, s.state_after):
+            bound = np.maximum(bound, np.abs(np.reshape(side, (t.size, n))[lo:hi]).max(axis=0))
+    for at, x in ((0.0, run.initial_state), (float(run.t_end), run.final_state)):
+        if t0 <= at <= t1:
+            bound = np.maximum(bound, np.abs(np.reshape(x, n)))
     return bound
 
 
