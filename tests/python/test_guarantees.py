@@ -60,6 +60,17 @@ def test_stiff_plant_is_tight_and_cheap():
     assert float(exact[0]) == pytest.approx(7.515, rel=1e-4) and float(exact[1]) == pytest.approx(3.99, rel=1e-4)
 
 
+def test_stiff_plant_in_a_design_loop_is_tight_too():
+    """rigorous=False (a design's inner evaluations) took the float march on every plant: 457 for
+    the exact 3.99, after 400,000 steps. On a stiff loop the enclosure is the cheaper of the two."""
+    plant, pairs = _stiff_loop()
+    b = bd.practical_bound(plant, pairs, initial_state=[1.0, -1.0], rigorous=False)
+    for u, e in zip(b.ultimate, _decoupled_exact(plant, pairs)):
+        assert mp.mpf(float(u)) >= e and u <= float(e) * (1 + 1e-5), (u, e)
+    # a loop that is not stiff keeps the march
+    assert not bd.practical_bound(PAPER_PLANT, ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), rigorous=False).rigorous
+
+
 def test_stiff_plant_transient_follows_each_mode():
     """The bounds for all t on the stiff plant: decoupled loops, potentials at 0, so w0 = x0 and each
     state's free response is x0_k e^{lam_k t} exactly (a Lyapunov envelope gave the fast state 451)."""

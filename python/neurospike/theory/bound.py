@@ -60,6 +60,9 @@ from . import l1_modal as lm
 
 __all__ = ["PracticalBound", "practical_bound", "signal_bound"]
 
+# Above this ||A_cl|| / beta the Arb enclosure is faster than the march (measured: equal near 50).
+STIFF = 50.0
+
 
 def signal_bound(signal, channels: int, name: str, t_end: float | None = None) -> np.ndarray:
     """Per-channel bound on ``|signal|``: from numbers (a scalar is broadcast) or a PiecewiseLinear.
@@ -435,8 +438,8 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
         ``settling_time`` is when the transient bound of every state is within
         ``settle_rtol * ultimate_inf`` of its ultimate bound.
     rigorous : bool
-        Compute the L1 norms in Arb (default). False takes the faster floating-point march
-        (a design loop's inner evaluations).
+        Compute the L1 norms in Arb (default). False takes the floating-point march where it
+        is faster (a design loop's inner evaluations): unless ``||A_cl|| > STIFF * beta``.
 
     Returns
     -------
@@ -485,7 +488,9 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
     P, beta = lyap
     with lm.precision(128):
         arbs = _arb_loop(eq, E)
-        enc = lm.l1_enclosure(arbs[0], arbs[3], arbs[2], rtol=rtol) if rigorous else None
+        # the march takes ~||A_cl|| / beta steps, the enclosure's cost does not grow with it
+        stiff = float(np.linalg.norm(A, 2)) > STIFF * beta
+        enc = lm.l1_enclosure(arbs[0], arbs[3], arbs[2], rtol=rtol) if rigorous or stiff else None
         if enc is not None:
             lo, hi = enc.lo, enc.hi
         else:
