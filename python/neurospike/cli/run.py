@@ -478,9 +478,9 @@ def add_run_parsers(sub: Any) -> None:
     gu.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     gu.add_argument("--json", action="store_true", help="print as JSON")
     gu.add_argument("--disturbance-bound", type=bounds, metavar="V[,V...]",
-                    help="guarantee for every disturbance with |v_c| <= V (one value, or one per channel; through "
-                         "the scenario's disturbance matrix, else B) instead of the scenario's own signal's sup")
+                    help="guarantee for every disturbance at most V in absolute value (one value, or one per channel; "
+                         "through the scenario's disturbance matrix, else B) instead of the scenario's own signal's sup")
     gu.add_argument("--noise-bound", type=bounds, metavar="W[,W...]",
-                    help="guarantee for every measurement noise with |w_o| <= W (one value, or one per output) "
-                         "instead of the scenario's own noise's sup")
+                    help="guarantee for every measurement noise at most W in absolute value (one value, or one per "
+                         "output) instead of the scenario's own noise's sup")
     gu.set_defaults(func=_cmd_guarantee)
