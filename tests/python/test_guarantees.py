@@ -124,22 +124,44 @@ def test_identical_loops_are_enclosed_block_by_block():
     assert not b.check(run).violated
 
 
-def test_repeated_eigenvalue_falls_back_and_says_so():
-    """Three decoupled loops seen through x = T x_loops: one coupled block with a repeated eigenvalue."""
+def _mixed_loops(slow, fast):
+    """Three decoupled loops seen through x = T x_loops: one coupled block of A_cl in which the
+    first two loops' eigenvalue is repeated exactly (x_i responds to loop k through T[i, k] alone)."""
     T = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
     Tinv = np.array([[1.0, 0.0, -1.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]])
-    loops = ns.Plant(np.diag([0.2, 0.2, 0.5]), np.eye(3), np.eye(3))
-    plant = ns.Plant(T @ loops.A @ Tinv, T, Tinv)  # A_cl = [[-.8, 0, .3], [0, -.8, .3], [0, 0, -.5]] exactly
-    pairs = [ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1, output=k, input=k) for k in range(3)]
+    plant = ns.Plant(T @ np.diag([slow[0], slow[0], fast[0]]) @ Tinv, T, Tinv)
+    pairs = [dataclasses.replace(slow[1], output=k, input=k) for k in (0, 1)] + [dataclasses.replace(fast[1], output=2,
+                                                                                                      input=2)]
+    loops = ns.Plant(np.diag([slow[0], slow[0], fast[0]]), np.eye(3), np.eye(3))
+    exact = [sum(abs(mp.mpf(T[i, k])) * e for k, e in enumerate(_decoupled_exact(loops, pairs))) for i in range(3)]
     A_cl = ns.theory.analog_equivalent(plant, pairs).A_cl
     assert A_cl[0, 0] == A_cl[1, 1] and A_cl[0, 2] != 0 and A_cl[1, 2] != 0
+    return plant, pairs, exact
+
+
+@pytest.mark.parametrize("stiff", [False, True])
+def test_repeated_eigenvalue_in_a_coupled_block_takes_floating_point_modes_and_says_so(stiff):
+    """Arb cannot isolate the repeated eigenvalue: the same closed-form integrals of floating-point
+    modes, tight and as cheap as isolated ones (the march took 400,000 steps on the stiff one)."""
+    slow, fast = _stiff_loop()[1]
+    plant, pairs, exact = (_mixed_loops((0.5, slow), (0.0, fast)) if stiff else
+                           _mixed_loops((0.2, ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1)),
+                                        (0.5, ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1))))
     b = bd.practical_bound(plant, pairs)
-    assert b.covered and not b.rigorous and "floating-point march" in b.method
+    assert b.covered and not b.rigorous and "floating-point modes" in b.method
     assert "computed in floating point, with an error estimate" in str(b)
-    # x_i responds to loop k through T[i, k] alone: its bound is sum_k |T[i, k]| times loop k's
-    exact = [sum(abs(mp.mpf(T[i, k])) * e for k, e in enumerate(_decoupled_exact(loops, pairs))) for i in range(3)]
-    assert b.ultimate == pytest.approx([float(e) for e in exact], rel=1e-4)  # the march's own rtol
+    assert b.ultimate == pytest.approx([float(e) for e in exact], rel=1e-6)
     assert all(u >= float(e) * (1 - 1e-12) for u, e in zip(b.ultimate, exact))
+
+
+def test_defective_block_falls_back_to_the_march_and_says_so():
+    """A Jordan block of A_cl has no modal form at all: the floating-point march."""
+    plant = ns.Plant([[0.2, 1.0], [0.0, 0.2]], np.eye(2), np.eye(2))  # A_cl = [[-0.8, 1], [0, -0.8]]
+    pairs = [ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1, output=k, input=k) for k in range(2)]
+    b = bd.practical_bound(plant, pairs, [1.0, 1.0])
+    assert b.covered and not b.rigorous and "floating-point march" in b.method
+    run = ns.simulate(plant, pairs, max(1.2 * b.settling_time, 10.0), [1.0, 1.0])
+    assert b.check(run).ok
 
 
 # --------------------------------------------------------------------------- disturbance and noise

@@ -34,8 +34,8 @@ loop's matrices from the exact doubles of the inputs, the L1 norms by
 test and ``(I - Gamma)^{-1}`` likewise; the double printed is rounded outwards, and
 ``certified_error`` encloses how far it lies above the bound from exact L1 norms
 (``rigorous=True``). When Arb cannot isolate the eigenvalues of a decoupled block of ``A_cl``
-(a repeated one within it), the L1 norms come from :mod:`neurospike.theory.l1`'s march and the
-result says so (``rigorous=False``, "computed, with an error estimate"). The transient bound,
+(a repeated one within it), the same integrals of its floating-point modes are taken, or if it
+is defective or ill-conditioned :mod:`neurospike.theory.l1`'s march, and the result says so (``rigorous=False``, "computed, with an error estimate"). The transient bound,
 the uniform bound, the settling time and the dwell times are computed in floating point (from
 the rigorous constants, a Lyapunov matrix and the free response mode by mode,
 :mod:`neurospike.theory.free`): computed, with rounding
@@ -490,7 +490,7 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
         arbs = _arb_loop(eq, E)
         # the march takes ~||A_cl|| / beta steps, the enclosure's cost does not grow with it
         stiff = float(np.linalg.norm(A, 2)) > STIFF * beta
-        enc = lm.l1_enclosure(arbs[0], arbs[3], arbs[2], rtol=rtol) if rigorous or stiff else None
+        enc = lm.l1_enclosure(arbs[0], arbs[3], arbs[2], rtol=rtol, float_modes=True) if rigorous or stiff else None
         if enc is not None:
             lo, hi = enc.lo, enc.hi
         else:
@@ -516,16 +516,17 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
     mu = np.array([p.mu for p in eq.pairs], dtype=float)
     dl = eq.delta.reshape(m, 2)
     dwell_ult = np.array([[_dwell_below(mu[k, l], dl[k, l], Yt[k]) for l in (0, 1)] for k in range(m)])
-    method = ("L1 peak-to-peak gain of the analogue equivalent ("
-              + ("impulse-response integrals enclosed in Arb" if enc is not None
-                 else "impulse-response integrals from a floating-point march") + ")")
+    proved = enc is not None and enc.rigorous
+    method = ("L1 peak-to-peak gain of the analogue equivalent (impulse-response integrals "
+              + ("enclosed in Arb" if proved else "from a floating-point march" if enc is None
+                 else "of floating-point modes") + ")")
     if not eq.symmetric:
         method += " + L1 small gain for the asymmetric part"
     if np.any(vbar) or np.any(wbar):
         method += " + disturbance and noise gains"
     common = dict(covered=True, reason="", hurwitz=True, spectral_abscissa=abscissa, small_gain=rho, norm="inf",
                   method=method, ultimate=U[:n], ultimate_output=U[n:], ultimate_inf=float(U[:n].max()),
-                  rigorous=enc is not None, certified_error=float(err), disturbance_bound=vbar,
+                  rigorous=proved, certified_error=float(err), disturbance_bound=vbar,
                   disturbance_matrix=Eout, noise_bound=wbar, decay_rate=beta,
                   dwell_time_ultimate=dwell_ult, settle_rtol=settle_rtol, analog=eq, initial_firings=fired)
     if x0 is None:

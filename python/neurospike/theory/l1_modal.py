@@ -28,7 +28,7 @@ inequality: ``sum_S hi_S`` above, ``max_S (lo_S - sum_{S' != S} hi_S')`` below.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Optional
 
 import numpy as np
@@ -83,6 +83,8 @@ class L1Enclosure:
 
     ``coef[i][j]`` is the list of ball coefficients ``a_k`` of entry (i, j), ``eig`` the ball
     eigenvalues; ``pieces`` counts the pieces proved, ``horizon`` is where the tail starts.
+    ``rigorous`` is False when the modes are floating-point ones (``float_modes``): then the
+    integrals are exact for those modes, which are computed, not proved.
     """
 
     lo: np.ndarray
@@ -92,6 +94,7 @@ class L1Enclosure:
     left: Any
     pieces: int
     horizon: float
+    rigorous: bool = True
 
 
 def _eig(A) -> Optional[tuple]:
@@ -138,7 +141,7 @@ def _float_zeros(lam: np.ndarray, a: np.ndarray, T: float) -> tuple[list, np.nda
 
 
 def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 4000, max_depth: int = 40,
-                 prec: int = 128) -> Optional[L1Enclosure]:
+                 prec: int = 128, float_modes: bool = False) -> Optional[L1Enclosure]:
     """Enclose the L1 norms of the entries of ``C e^{At} B`` (Hurwitz A), or None.
 
     Parameters
@@ -154,6 +157,11 @@ def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 4000, max_dep
     prec : int
         Working precision in bits: the eigenvector balls are inverted, and at 53 bits their
         radii grow past the accuracy asked for.
+    float_modes : bool
+        Where Arb cannot isolate the eigenvalues of a block, integrate the same closed forms
+        with floating-point eigenpairs of it, if it is diagonalisable with ``cond(V) <= 1e8``
+        and a residual below ``1e-12`` relative (``rigorous=False``): a repeated eigenvalue
+        then costs no more than isolated ones, stiff or not.
 
     Returns
     -------
@@ -163,13 +171,40 @@ def l1_enclosure(A, C, B, *, rtol: float = 1e-6, max_pieces: int = 4000, max_dep
     """
     blocks = _blocks(A)
     if len(blocks) > 1:
-        return _enclose_blocks(A, C, B, blocks, rtol=rtol, max_pieces=max_pieces, max_depth=max_depth, prec=prec)
+        return _enclose_blocks(A, C, B, blocks, rtol=rtol, max_pieces=max_pieces, max_depth=max_depth, prec=prec,
+                               float_modes=float_modes)
     for bits in (prec, 2 * prec):  # wide balls stall the proofs: once more at twice the precision
         with precision(bits):
             out = _enclose(_flint(), A, C, B, rtol, max_pieces, max_depth)
+            if out is None and float_modes:
+                got = _float_eig(A)
+                if got is not None:
+                    out = _enclose(_flint(), A, C, B, rtol, max_pieces, max_depth, got)
+                    out = out if out is None else replace(out, rigorous=False)
         if out is None or out.pieces < max_pieces:
             break
     return out
+
+
+def _float_eig(A, max_cond: float = 1e8) -> Optional[tuple]:
+    """Floating-point eigenpairs of A's midpoint as exact balls, for a diagonalisable A whose
+    eigenvalues Arb cannot isolate (``float_modes``); None if ill-conditioned or inaccurate."""
+    fl = _flint()
+    M = np.array([[float(A[i, j].mid()) for j in range(A.ncols())] for i in range(A.nrows())])
+    lam, R = np.linalg.eig(M)
+    if not (np.all(lam.real < 0) and np.linalg.cond(R) <= max_cond):
+        return None
+    if np.linalg.norm(M @ R - R * lam) > 1e-12 * np.linalg.norm(M, 2) * np.linalg.norm(R, 2):
+        return None
+
+    def ball(z: complex) -> Any:
+        return fl.acb(float(z.real), float(z.imag))
+
+    Rb = fl.acb_mat([[ball(z) for z in row] for row in R])
+    try:
+        return [ball(z) for z in lam], Rb, Rb.inv()
+    except (ValueError, ZeroDivisionError):
+        return None
 
 
 def _blocks(A) -> list[list[int]]:
@@ -226,12 +261,12 @@ def _enclose_blocks(A, C, B, blocks, **kw) -> Optional[L1Enclosure]:
                     left[c0 + b, ia] = e.left[b, a]
             eig.extend(e.eig)
     return L1Enclosure(lo=lo, hi=hi, eig=eig, right=right, left=left, pieces=sum(e.pieces for e in parts),
-                       horizon=max(e.horizon for e in parts))
+                       horizon=max(e.horizon for e in parts), rigorous=all(e.rigorous for e in parts))
 
 
-def _enclose(fl, A, C, B, rtol, max_pieces, max_depth):
+def _enclose(fl, A, C, B, rtol, max_pieces, max_depth, got=None):
     acb, arb, acb_mat = fl.acb, fl.arb, fl.acb_mat
-    got = _eig(A)
+    got = _eig(A) if got is None else got
     if got is None:
         return None
     lam, R, L = got
