@@ -6,8 +6,9 @@ a bound on the second derivative elsewhere, and an exponential tail from a Lyapu
 The arithmetic (expm, the Lyapunov solve, the chained products) runs in plain floating point,
 so the bracket is computed, with an error estimate, not proved: the rigorous enclosure is
 :func:`neurospike.theory.l1_modal.l1_enclosure`, and :mod:`neurospike.theory.bound` falls back
-to this march only where that one cannot isolate the eigenvalues (and says so). Its step is
-``0.5/||A||``, so a stiff A costs many steps.
+to this march only where that one has no modal form to integrate (a defective block of A, or a
+design loop's evaluation of a loop that is not stiff) and says so. Its step is ``0.5/||A||``,
+so a stiff A costs many steps.
 """
 
 from __future__ import annotations
