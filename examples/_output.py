@@ -8,7 +8,7 @@ from pathlib import Path
 import rerun as rr
 
 import neurospike as ns
-from neurospike.viz.rerun_layout import application_id
+from neurospike.viz.rerun_layout import application_id, blueprint_layout
 
 
 def out_dir() -> Path:
@@ -23,7 +23,9 @@ def save(res: ns.SimulationResult, name: str, zoom: tuple[float, float], outdir:
     """Write ``NAME.rrd`` (open with ``rerun NAME.rrd``) and ``NAME.png`` (``states``: the few states
     a large plant's figure draws beside their norm); return both paths."""
     rrd, png = outdir / f"{name}.rrd", outdir / f"{name}.png"
-    rec = rr.RecordingStream(application_id(name), recording_id=name)  # its own id: its own layout
+    layout = blueprint_layout(res.plant, res.pairs, t_final=res.t_final, zoom=zoom,
+                              signals=res.disturbance is not None or res.noise is not None)
+    rec = rr.RecordingStream(application_id(name, layout), recording_id=name)  # its own id: its own layout
     rec.save(str(rrd))
     ns.log_to_rerun(res, rec, zoom=zoom)
     rec.flush()

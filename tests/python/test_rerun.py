@@ -24,6 +24,7 @@ import neurospike as ns  # noqa: E402
 from neurospike.arc_sampling import SamplingOptions, sample_arc  # noqa: E402
 from neurospike.viz.rerun import RerunStreamer, log_to_rerun, seconds_to_ns  # noqa: E402
 from neurospike.scenarios import load_scenario  # noqa: E402
+from neurospike.viz.rerun_layout import application_id, blueprint_layout, default_blueprint  # noqa: E402
 
 
 # ----------------------------------------------------------------------------------------------- helpers
@@ -389,21 +390,42 @@ def test_row_budget_degrades_then_truncates(tmp_path):
     assert x["value"][idx[0]] == sp.state_after[k, 0]
 
 
-def test_each_scenario_records_under_its_own_application_id(tmp_path):
-    """The viewer keeps one layout per application id: `neurospike run` gives each scenario its own,
-    so a second recording does not open in the first one's layout."""
+def test_each_scenario_and_layout_records_under_its_own_application_id(tmp_path):
+    """The viewer keeps one layout per application id: `neurospike run` gives each scenario and each
+    layout of it (horizon, timeline) its own, so a second recording does not open in the first one's
+    layout; the same run made twice keeps its id (and what the user arranged for it)."""
     from neurospike.cli import main
-    from neurospike.viz.rerun_layout import application_id
 
+    dc_motor = str(Path(__file__).resolve().parents[2] / "examples" / "dc_motor.toml")
+    runs = {"paper": ["paper"], "paper again": ["paper"], "paper 30 s": ["paper", "--t-final", "30"],
+            "paper on jump": ["paper", "--timeline", "jump"], "dc motor": [dc_motor]}
     ids = {}
-    for name in ("paper", str(Path(__file__).resolve().parents[2] / "examples" / "dc_motor.toml")):
-        out = tmp_path / f"{Path(name).stem}.rrd"
-        assert main(["run", name, "--out", str(out), "--no-progress", "--t-final", "1"]) == 0
+    for label, args in runs.items():
+        out = tmp_path / f"{label.replace(' ', '_')}.rrd"
+        assert main(["run", *args, "--out", str(out), "--no-progress"]) == 0
         (entry,) = rrc.RrdReader(str(out)).recordings()
         (bp,) = rrc.RrdReader(str(out)).blueprints()
         assert bp.application_id == entry.application_id  # the layout is bound to the recording's id
-        ids[Path(name).stem] = entry.application_id
-    assert ids == {"paper": "neurospike_paper", "dc_motor": application_id(load_scenario(
-        str(Path(__file__).resolve().parents[2] / "examples" / "dc_motor.toml")).name)}
-    assert len(set(ids.values())) == 2
+        ids[label] = entry.application_id
+    assert ids["paper"] == ids["paper again"]
+    assert len({ids[k] for k in ("paper", "paper 30 s", "paper on jump", "dc motor")}) == 4, ids
+    assert all(ids[k].startswith("neurospike_paper_") for k in ("paper", "paper 30 s", "paper on jump"))
+    assert ids["dc motor"].startswith("neurospike_dc-motor_")
     assert application_id("my run/2") == "neurospike_my_run_2"
+
+
+def test_application_id_names_the_layout():
+    """Two runs share an id exactly when their layouts are equal: the digest reads every argument."""
+    plant = ns.Plant([[0.0, 1.0], [-1.0, -0.1]], [[0.0], [1.0]], [[1.0, 0.0]])
+    pairs = [ns.NeuronPair(0.2, 0.5, 0.05)]
+    base = blueprint_layout(plant, pairs, t_final=20.0)
+    assert base["zoom"] == (10.0, 20.0) and base["spike_range"] == 0.2 and base["inputs_used"] == [0]
+    assert application_id("p", base) == application_id("p", blueprint_layout(plant, list(pairs), t_final=20))
+    changed = [blueprint_layout(plant, pairs, t_final=21.0), blueprint_layout(plant, pairs, t_final=20.0, zoom=(5, 20)),
+               blueprint_layout(plant, pairs, t_final=20.0, timeline="jump"),
+               blueprint_layout(plant, pairs, t_final=20.0, signals=True),
+               blueprint_layout(plant, [ns.NeuronPair(0.3, 0.5, 0.05)], t_final=20.0),
+               blueprint_layout(plant, pairs * 2, t_final=20.0)]
+    assert len({application_id("p", lay) for lay in [base, *changed]}) == 7
+    assert application_id("q", base) != application_id("p", base)
+    default_blueprint(**base)  # the layout is exactly default_blueprint's arguments

@@ -76,6 +76,26 @@ def test_headless_native_viewer_draws_spikes_and_pairs(tmp_path):
     assert near(sp2, NEURON_COLORS[1]) < 50  # with several pairs the spikes take the pair colours
 
 
+def test_a_second_run_of_one_scenario_opens_in_its_own_layout(tmp_path):
+    """`neurospike run paper --t-final 100`, then `neurospike run paper` (20 s), both opened in one viewer:
+    the 20 s run is drawn on its own 0-20 s axes, so its spikes reach the right half of the spike panel.
+    In the 100 s run's layout (one application id for both) they would all sit in its left fifth."""
+    from neurospike.cli import main
+
+    long, short = tmp_path / "paper_100s.rrd", tmp_path / "paper_20s.rrd"
+    assert main(["run", "paper", "--t-final", "100", "--out", str(long), "--no-progress"]) == 0
+    assert main(["run", "paper", "--out", str(short), "--no-progress"]) == 0
+    ids = {rrc.RrdReader(str(f)).recordings()[0].application_id for f in (long, short)}
+    assert len(ids) == 2, ids
+    with headless_viewer(tmp_path) as viewer:
+        viewer.load(long, {"time": 100 * 10**9})
+        viewer.screenshot(tmp_path / "paper_100s.png")
+        viewer.load(short, {"time": 20 * 10**9, "jump": 84})  # the viewer now shows both; the second is active
+        img = viewer.screenshot(tmp_path / "paper_20s.png")
+    right = spike_panel(img)[:, spike_panel(img).shape[1] // 2:]
+    assert near(right, NEURON_COLORS[1]) > 300 and near(right, NEURON_COLORS[2]) > 300
+
+
 # ----------------------------------------------------------------------------------------------- web
 def test_served_web_viewer_renders_in_chromium(tmp_path):
     """`neurospike run --serve`, loaded in headless Chromium (software WebGL): the plots are drawn."""

@@ -27,6 +27,7 @@ from ..scenarios import Scenario, builtin_scenarios, load_scenario
 from ..storage import save
 from ..viz import log_to_rerun, plot_run
 from ..viz.rerun import flush_recording
+from ..viz.rerun_layout import blueprint_layout
 from .args import json_safe, nonneg_int, one_line, port, pos_float, real
 from .sinks import open_recording
 
@@ -163,8 +164,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _check_writable(args.plot, "--plot")
     if args.save is not None:
         _check_writable(args.save, "--save")
+    layout = blueprint_layout(sc.plant, sc.pairs, t_final=sc.t_final, zoom=sc.steady_state, timeline=args.timeline,
+                              signals=sc.disturbance is not None or sc.noise is not None)
     rec, notes = open_recording(sc.name, out=out, spawn=args.spawn, connect=args.connect, serve=args.serve,
-                                grpc_port=args.grpc_port, web_port=args.web_port, open_browser=args.browser)
+                                layout=layout, grpc_port=args.grpc_port, web_port=args.web_port,
+                                open_browser=args.browser)
     stats: dict = {}
     show_progress = (not args.no_progress) and err_console.is_terminal
     options: dict[str, Any] = {"stop_diverged": not args.no_stop_diverged}

@@ -39,14 +39,16 @@ def _reachable(url: str, timeout: float) -> bool:
 
 
 def open_recording(name: str, *, out: str | None, spawn: bool, connect: str | None, serve: bool,
-                   grpc_port: int = 9876, web_port: int = 9090, open_browser: bool = False) -> tuple[Any, list[str]]:
-    """A RecordingStream with the requested sinks; returns ``(recording, list of human-readable sink notes)``."""
+                   layout: dict[str, Any] | None = None, grpc_port: int = 9876, web_port: int = 9090,
+                   open_browser: bool = False) -> tuple[Any, list[str]]:
+    """A RecordingStream with the requested sinks; returns ``(recording, list of human-readable sink notes)``.
+    ``layout`` (:func:`~neurospike.viz.rerun_layout.blueprint_layout`) is the layout the run will be drawn in."""
     import rerun as rr
 
     from ..viz.rerun_layout import application_id
 
-    # one application id per scenario: the viewer keeps one layout per id (see application_id)
-    rec = rr.RecordingStream(application_id(name), recording_id=None)
+    # one application id per scenario and layout: the viewer keeps one layout per id (see application_id)
+    rec = rr.RecordingStream(application_id(name, layout), recording_id=None)
     sinks: list[Any] = []
     notes = []
     if out is not None:

@@ -56,8 +56,8 @@ import numpy as np
 from ..arc_sampling import (ArcRows, ArcSampler, SamplingOptions, SpikeBlock, as_pairs, record_sampler,
                             result_sampler, signal_breakpoints)
 from ..engine import FlowRecord
-from .rerun_layout import (NEURON_COLORS, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES, default_blueprint, lighten,
-                           jump_window, pair_color, seconds_to_ns)
+from .rerun_layout import (NEURON_COLORS, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES, blueprint_layout,
+                           default_blueprint, jump_window, lighten, pair_color, seconds_to_ns)
 
 __all__ = ["RerunStreamer", "log_to_rerun", "default_blueprint", "seconds_to_ns", "jump_window", "flush_recording",
            "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
@@ -174,6 +174,9 @@ class RerunStreamer:
         self._jumps_counted = [0, 0]  # spikes sent with t < t0, with t <= t1: the zoom window on `jump`
         self._blueprint_sent = False
         self.amax = max(max(abs(float(a)) for p in self.pairs for a in p.alpha), 1e-300)
+        # what the blueprint is made of (and what a recording's application id names: application_id)
+        self.layout = blueprint_layout(plant, self.pairs, t_final=self.t_final, zoom=self.zoom, timeline=timeline,
+                                       signals=disturbance is not None or noise is not None)
         self.viewer_lost: str | None = None
         self._arc = ArcSampler(plant, self.pairs, t_final=self.t_final, initial_state=initial_state,
                                initial_potentials=initial_potentials, sampling=self.sampling,
@@ -246,10 +249,7 @@ class RerunStreamer:
                 getattr(p, "output_labels", None) or [f"y{i}" for i in range(self.p)])
 
     def _send_blueprint(self) -> None:
-        self.rec.send_blueprint(default_blueprint(self.n, self.p, self.m, self.K, inputs_used=self.inputs_used,
-                                                  signals=self.disturbance is not None or self.noise is not None,
-                                                  zoom=self.zoom, zoom_jumps=self.zoom_jumps, spike_range=self.amax,
-                                                  timeline=self.timeline, t_final=self.t_final),
+        self.rec.send_blueprint(default_blueprint(**self.layout, zoom_jumps=self.zoom_jumps),
                                 make_active=True, make_default=True)
         self._blueprint_sent = True
 

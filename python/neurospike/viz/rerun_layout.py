@@ -3,13 +3,15 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import re
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 
-__all__ = ["application_id", "default_blueprint", "jump_window", "pair_color", "seconds_to_ns", "PALETTE", "NEURON_COLORS",
+__all__ = ["application_id", "blueprint_layout", "default_blueprint", "jump_window", "pair_color", "seconds_to_ns", "PALETTE", "NEURON_COLORS",
            "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
 
 TIMELINES = ("time", "jump", "row")
@@ -42,15 +44,49 @@ PAIR_COLORS: tuple[tuple[int, int, int], ...] = (
 STEM_COLOR = (150, 150, 150)  # thin grey stems under the coloured spike points
 
 
-def application_id(name: str) -> str:
-    """The Rerun application id of a recording named ``name``: ``neurospike_<name>``.
+def application_id(name: str, layout: Mapping[str, Any] | None = None) -> str:
+    """The Rerun application id of a recording named ``name`` whose layout is ``layout``.
 
-    The viewer keeps one blueprint (layout) per application id: recordings sharing an id open in the
-    layout of whichever came first (a 300 s tank's zoom on a 20 s run). So each scenario gets its own.
-    Characters other than letters, digits, ``_``, ``-`` and ``.`` become ``_``.
+    The viewer keeps one blueprint (layout) per application id: a recording whose id is that of one
+    already open is shown in the first one's layout (a 300 s tank's zoom on a 20 s run, or a 100 s run's
+    axes on a 20 s run of the same scenario). So the id names the layout, not only the scenario:
+    ``neurospike_<name>_<digest>``, the digest that of ``layout`` (the arguments of
+    :func:`default_blueprint`, from :func:`blueprint_layout`). Runs that would be drawn alike share an
+    id (and whatever the user arranged in the viewer for them); any change of the plant's shape, the
+    pairs, the horizon, the zoom window or the timeline gives a new one. Without ``layout`` the id is
+    ``neurospike_<name>``. Characters of ``name`` other than letters, digits, ``_``, ``-`` and ``.``
+    become ``_``.
     """
     slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or "run"
-    return f"neurospike_{slug}"
+    if layout is None:
+        return f"neurospike_{slug}"
+    # repr of every float (json's): two layouts share a digest only when their numbers are equal
+    digest = hashlib.sha256(json.dumps(dict(layout), sort_keys=True).encode()).hexdigest()[:8]
+    return f"neurospike_{slug}_{digest}"
+
+
+def blueprint_layout(plant: Any, pairs: Sequence[Any], *, t_final: float, zoom: tuple[float, float] | None = None,
+                     timeline: str = "time", signals: bool = False) -> dict[str, Any]:
+    """The arguments of :func:`default_blueprint` for a run of ``plant`` (A, B, C) with ``pairs``
+    (:class:`~neurospike.NeuronPair`) on [0, ``t_final``]: its shape, the inputs the pairs kick, the
+    zoom window (default the second half of the run), the spike panel's range (``max |alpha|``), the
+    timeline it opens on and whether a panel of signals is drawn. Known before the run, so that the
+    recording's :func:`application_id` can be chosen when it is created.
+    """
+    t_final = float(t_final)
+    z = (0.5 * t_final, t_final) if zoom is None else (float(zoom[0]), float(zoom[1]))
+    return {
+        "nstates": int(np.asarray(plant.A).shape[0]),
+        "noutputs": int(np.asarray(plant.C).shape[0]),
+        "ninputs": int(np.asarray(plant.B).shape[1]),
+        "npairs": len(pairs),
+        "inputs_used": sorted({int(p.input) for p in pairs}),
+        "signals": bool(signals),
+        "zoom": z,
+        "spike_range": max(max(abs(float(a)) for p in pairs for a in p.alpha), 1e-300),
+        "timeline": str(timeline),
+        "t_final": t_final,
+    }
 
 
 def lighten(rgb: tuple[int, int, int], amount: float = 0.55) -> tuple[int, int, int]:
