@@ -26,6 +26,22 @@ def test_every_example_is_tested():
     assert {p.stem for p in SCRIPTS} == {"cart_pendulum", "mass_spring_chain", "flexible_beam", "published_plants"}
 
 
+@pytest.mark.parametrize("data", sorted(p for p in (EXAMPLES / "data").glob("*.txt") if not p.name.startswith("LICENSE")),
+                         ids=lambda p: p.stem)
+def test_shipped_matrices_carry_their_source_and_licence_notice(data):
+    """A model taken from another repository names it (owner/name@commit), and the notice of its licence
+    ships beside it: the MIT licence asks that its copyright and permission notice go with every copy."""
+    import re
+
+    header = "\n".join(line for line in data.read_text(encoding="utf-8").splitlines() if line.startswith("#"))
+    assert re.search(r"[\w-]+/[\w.-]+@[0-9a-f]{40} \(MIT licence\)", header), header
+    notice = re.search(r"notice is (\S+\.txt) beside this file", header)
+    assert notice, header
+    text = (data.parent / notice.group(1)).read_text(encoding="utf-8")
+    assert text.startswith("MIT License") and "Copyright (c) 2017 JuliaReach" in text
+    assert "The above copyright notice and this permission notice shall be included" in text
+
+
 @pytest.mark.parametrize("toml", SCENARIOS, ids=lambda p: p.stem)
 def test_scenario_runs_and_writes_files(toml, tmp_path, capsys):
     rrd, png = tmp_path / f"{toml.stem}.rrd", tmp_path / f"{toml.stem}.png"
