@@ -58,3 +58,22 @@ def test_lazy_names_are_the_real_ones():
 
 def test_version_is_the_installed_one():
     assert neurospike.__version__ == version("neurospike")
+
+
+def test_start_up_benchmark_reports_every_command(capsys):
+    """tools/bench_import.py times each command in a fresh interpreter; each one must succeed (the first
+    simulation asserts its 84 spikes) and get a row."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "tools" / "bench_import.py"
+    spec = importlib.util.spec_from_file_location("bench_import", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.main(["--repeat", "1"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "median" not in line]
+    assert [r.split("|")[1].strip() for r in rows] == list(bench.commands())
+    assert all(float(r.split("|")[2]) > 0 for r in rows)
+    with pytest.raises(SystemExit):
+        bench.main(["--repeat", "0"])
