@@ -62,12 +62,14 @@ def test_rerun_series_are_named_after_the_plant(tmp_path):
                       initial_state=[2.0, 1.0])
     path = tmp_path / "named.rrd"
     write_rrd(path, lambda rec: ns.log_to_rerun(res, rec))
-    _, static = read_rrd(path)
+    data, static = read_rrd(path)
     assert static["/x/0"]["SeriesLines:names"] == [["level"]]
     assert static["/x/1"]["SeriesLines:names"] == [["temperature"]]
     assert static["/y/1"]["SeriesLines:names"] == [["thermometer"]]
     assert static["/u/0"]["SeriesPoints:names"] == [["pump spikes"]]
     assert static["/u/0/stem"]["SeriesLines:names"] == [["pump"]]
+    texts = [t[0] for t in data["/spikes"]["TextLog:text"]]
+    assert len(texts) == len(res.spikes) and all(": pump " in t for t in texts)  # the spike log names the input
 
 
 @pytest.mark.parametrize("kwargs, match", [

@@ -179,7 +179,9 @@ def test_static_styling_and_spike_log(paper_rrd, paper_result):
     assert static["/u/0"]["SeriesPoints:names"] == [["u0 spikes"]]
     log = data["/spikes"]
     texts = [t[0] for t in log["TextLog:text"]]
-    assert texts[0].startswith(f"t={paper_result.spikes.time[0]:.6f} pair 0 neuron 1: u0 -0.5, x ")
+    assert texts[0].startswith(f"#1 t={paper_result.spikes.time[0]:.6f} pair 0 neuron 1: u0 -0.5, x ")
+    # the jump counter leads every line (a timeline column would cut j >= 1000)
+    assert [t.split(" ", 1)[0] for t in texts] == [f"#{j}" for j in range(1, len(texts) + 1)]
     levels = {lv[0] for lv in log["TextLog:level"]}
     assert levels == {"SPIKE-", "SPIKE+"}
     # colours and sizes are per spike

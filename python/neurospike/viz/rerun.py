@@ -345,8 +345,10 @@ class RerunStreamer:
         if self.text_log and (self.max_text_log is None or k0 < self.max_text_log):
             lim = B if self.max_text_log is None else min(B, self.max_text_log - k0)
             xb, xa = blk.state_before, blk.state_after
+            ul = self._labels()[1]
+            # the jump counter leads the line: a timeline column is too narrow for j >= 1000 and cuts it
             texts = [
-                f"t={ts[q]:.6f} pair {pair[q]} neuron {neuron[q]}: u{int(self.pairs[pair[q]].input)} {u[q]:+.6g}"
+                f"#{jj[q]} t={ts[q]:.6f} pair {pair[q]} neuron {neuron[q]}: {ul[int(self.pairs[pair[q]].input)]} {u[q]:+.6g}"
                 + (f", x {xb[q, 0]:.6g} -> {xa[q, 0]:.6g}" if self.n == 1 else "")
                 for q in range(lim)
             ]

@@ -191,8 +191,9 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
         origin="/spikes",
         name="Spike log",
         columns=rrb.TextLogColumns(
-            # the time is in the message body (the time column is too narrow to read)
-            timeline_columns=[rrbe.TimelineColumn("jump")],
+            # the jump counter and the time are in the message body: the viewer sizes a timeline column
+            # for a few characters, and cuts j >= 1000 and every time
+            timeline_columns=[rrbe.TimelineColumn("jump", visible=False)],
             text_log_columns=[rrbe.TextLogColumn("LogLevel"), rrbe.TextLogColumn("Body")],
         ),
         format_options=rrb.TextLogFormat(monospace_body=True),
