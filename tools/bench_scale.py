@@ -34,7 +34,7 @@ sys.path.insert(0, str(TOOLS))  # the peers package and the plant gallery beside
 
 import plants  # noqa: E402
 from peers.comparison import compare, time_call  # noqa: E402
-from peers.oracle import load_modal_reference, load_reference  # noqa: E402
+from peers.oracle import load_block_reference, load_modal_reference, load_reference  # noqa: E402
 from peers.problems import ClosedLoop, Spikes, pair  # noqa: E402
 from peers.scipy_ivp import simulate_solve_ivp  # noqa: E402
 
@@ -119,11 +119,16 @@ def measure(key: str, build, *, with_peers: bool, with_reference: bool, repeats:
             rows = load_reference()(A, B, C, dpairs, x0, horizon)
             row["ref"] = "grid"
         else:
+            args = (A.tolist(), B.tolist(), C.tolist(), dpairs, list(map(float, x0)), horizon)
             try:
-                rows = load_modal_reference()(A.tolist(), B.tolist(), C.tolist(), dpairs, list(map(float, x0)), horizon)
+                rows = load_modal_reference()(*args)
                 row["ref"] = "modal"
-            except ValueError:  # defective or ill-conditioned: no modal oracle
-                rows = None
+            except ValueError:  # defective or ill-conditioned: the block oracle takes Jordan blocks
+                try:
+                    rows = load_block_reference()(*args)
+                    row["ref"] = "block"
+                except ValueError:  # clusters it cannot decouple at its precision
+                    rows = None
         if rows is not None:
             ref = Spikes.from_list([(float(t), int(p), int(l)) for t, p, l in rows])
             c = compare(ref, got.until(horizon))
@@ -194,8 +199,8 @@ def main(argv: list | None = None) -> int:
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",)
     print(table(rows))
     print(f"\nrtol {RTOL:g}; errors: max |t - t_ref| over the first {REFERENCE_SPIKES} spikes against the "
-          f"mpmath references (the grid oracle where affordable, else the modal one up to n = "
-          f"{MODAL_REFERENCE_MAX_STATES}); load average {' '.join(f'{v:.2f}' for v in load)}; {time.perf_counter() - t0:.0f} s")
+          f"mpmath references (the grid oracle where affordable, else the modal one, or the block one for a "
+          f"defective plant, up to n = {MODAL_REFERENCE_MAX_STATES}); load average {' '.join(f'{v:.2f}' for v in load)}; {time.perf_counter() - t0:.0f} s")
     if not ok:
         print("CORRECTNESS FAILURE: neurospike differs from the reference by more than 1e-12")
     return 0 if ok else 1

@@ -58,11 +58,29 @@ def test_quick_mode_is_correct(bench, capsys):
     assert "WRONG SPIKES" not in out
 
 
-@pytest.mark.parametrize("key", ["batch_reactor", "motor_control", "spacecraft_rendezvous", "filtered_oscillator_4"])
-def test_published_plant_spikes_match_the_reference(bench, key):
+@pytest.mark.parametrize("key, oracle", [("batch_reactor", "grid"), ("motor_control", "grid"),
+                                         ("spacecraft_rendezvous", "grid"), ("filtered_oscillator_4", "grid"),
+                                         # defective (double integrators, reference integrators), n = 9 > 8
+                                         ("vehicle_platoon", "block"), ("powertrain_1", "block")])
+def test_published_plant_spikes_match_the_reference(bench, key, oracle):
     """The published plants small enough for an mpmath oracle: their first spikes as the oracle's."""
     row = bench.measure(key, bench.plants.PUBLISHED[key], with_peers=False, with_reference=True, repeats=1,
                         with_taylor=False)
     assert row["spikes"] > 10
-    assert row.get("ref") in ("grid", "modal"), row
+    assert row.get("ref") == oracle, row
     assert row["ns_err"] <= 1e-12, row
+
+
+def test_oracles_load_outside_pytest():
+    """`python tools/bench_scale.py` has tools/ on its path, not tests/python: the modal and block
+    oracles still find the event rules they import."""
+    import subprocess
+
+    code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
+            "from peers.oracle import load_block_reference, load_modal_reference\n"
+            "pairs = [dict(alpha=0.5, mu=0.5, delta=0.1, output=0, input=0)]\n"
+            "for ref in (load_modal_reference(), load_block_reference()):\n"
+            "    print(len(ref([[1.0]], [[1.0]], [[1.0]], pairs, [20.0], 20.0)))\n")
+    done = subprocess.run([sys.executable, "-c", code, str(TOOLS)], capture_output=True, text=True, cwd=TOOLS.parent)
+    assert done.returncode == 0, done.stderr[-1500:]
+    assert done.stdout.split() == ["84", "84"]  # the paper's 84 spikes, from each oracle

@@ -18,6 +18,9 @@ from .problems import Problem, Spikes
 REFERENCE_DIR = Path(__file__).resolve().parents[2] / "tests" / "python"
 REFERENCE_PATH = REFERENCE_DIR / "reference.py"
 MODAL_REFERENCE_PATH = REFERENCE_DIR / "reference_modal.py"
+BLOCK_REFERENCE_PATH = REFERENCE_DIR / "reference_block.py"
+# the event rules the modal and block oracles share; they import it by this name
+EVENTS_PATH = REFERENCE_DIR / "reference_events.py"
 
 
 def _load(name: str, path: Path):
@@ -41,7 +44,15 @@ def load_reference() -> Callable:
 def load_modal_reference() -> Callable:
     """``reference_spikes`` of the modal oracle: exact flows of a diagonalisable plant at any
     stiffness (raises ValueError for a defective or ill-conditioned one)."""
+    _load("reference_events", EVENTS_PATH)  # outside pytest tests/python is not on the path
     return _load("neurospike_reference_modal", MODAL_REFERENCE_PATH).reference_spikes
+
+
+def load_block_reference() -> Callable:
+    """``reference_spikes`` of the block oracle: closed-form flows of any plant, Jordan blocks and
+    clusters of eigenvalues included (raises ValueError when its clusters cannot be decoupled)."""
+    _load("reference_events", EVENTS_PATH)
+    return _load("neurospike_reference_block", BLOCK_REFERENCE_PATH).reference_spikes
 
 
 @dataclasses.dataclass(frozen=True)
