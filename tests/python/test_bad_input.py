@@ -18,7 +18,7 @@ at t_end after a final jump, the initial state beyond state_bound, max_jumps bey
 complex sample times.
 
 Run time: ~13 s, most of it the memory check (1.1e7 spikes, ~5 s), the Ctrl-C children and
-the hang probes (run concurrently, 6 s budget).
+the hang probes (run concurrently, their steps counted).
 """
 
 import json
@@ -620,7 +620,7 @@ def test_diverging_runs_stop_with_a_clear_cause():
 
 
 # --------------------------------------------------------------------------
-# hangs: runs that never finish (probed concurrently, 6 s budget)
+# hangs: runs that never finish (probed concurrently, counted in steps)
 # --------------------------------------------------------------------------
 HANG_PROBES = {
     # reported bug: an output ~1e-30 next to leaking potentials (mu > 0) makes every step
@@ -629,15 +629,15 @@ HANG_PROBES = {
     # first_nonpositive returns a "zero" at its floor width, step after step.
     "tiny output next to leaking potentials": """
         import neurospike as ns
-        r = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
-                        1.0, [1e-30], initial_potentials=[[0.3, 0.2]])
-        print(r.termination.name)
+        s = ns.Simulator(ns.Plant([[1.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
+                         1.0, [1e-30], initial_potentials=[[0.3, 0.2]])
+        print(s.advance_to(1.0).name, s.steps)
     """,
     "tiny output, A = 0": """
         import neurospike as ns
-        r = ns.simulate(ns.Plant([[0.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
-                        1.0, [1e-100], initial_potentials=[[0.3, 0.2]])
-        print(r.termination.name)
+        s = ns.Simulator(ns.Plant([[0.0]], [[1.0]], [[1.0]]), ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.5),
+                         1.0, [1e-100], initial_potentials=[[0.3, 0.2]])
+        print(s.advance_to(1.0).name, s.steps)
     """,
     # reported: the step is 1 / ||M||_inf (A, mu and |C| rows), so a huge leak or output gain
     # needs ~1e300 steps; nothing rejects it (a clear ValueError, or a step budget, expected)
@@ -671,7 +671,11 @@ HANG_PROBES = {
             print("ValueError", e)
     """,
 }
-HANG_BUDGET = 6.0
+# Only a hang guard, never an assertion: a probe that hung before its fix (steps of 1e-21 s,
+# or 1e300 of them) is caught by its step count or its refusal; the guard keeps a regression
+# from hanging the suite.
+HANG_GUARD = 120.0
+MAX_STEPS = 100  # the tiny-output probes take 2 steps to t_final = 1
 
 
 # Imported before the clock starts: importing the package (python-control, scipy) takes
@@ -687,7 +691,7 @@ def hang_outcomes():
     for name, p in procs.items():  # wait for every import (a failure to import shows below)
         assert p.stdout is not None
         p.stdout.readline()
-    deadline = time.monotonic() + HANG_BUDGET
+    deadline = time.monotonic() + HANG_GUARD
     out = {}
     for name, p in procs.items():
         try:
@@ -710,12 +714,13 @@ def hang_outcomes():
 def test_no_hang(hang_outcomes, name):
     # all of these hung before the fixes of 5468279; now they finish, the huge ones refused
     state, rc, so, se = hang_outcomes[name]
-    assert state == "done", f"{name}: still running after {HANG_BUDGET} s"
+    assert state == "done", f"{name}: still running after {HANG_GUARD} s"
     assert rc == 0, se
     if "huge" in name or "inf" in name:
         assert so.startswith("ValueError"), so
     else:
-        assert so in ("T_FINAL", "MAX_JUMPS"), so
+        term, steps = so.split()
+        assert term == "T_FINAL" and 0 < int(steps) <= MAX_STEPS, so
 
 
 # --------------------------------------------------------------------------
@@ -904,3 +909,21 @@ def test_a_sweep_base_checks_as_simulate_does(changes, match):
     sim_kw = {k: v for k, v in kw.items() if k not in ("plant", "pairs")}
     with pytest.raises(ValueError, match=match):
         ns.simulate(kw["plant"], kw["pairs"], **sim_kw)
+
+
+@pytest.mark.parametrize("pairs, match", [
+    (None, "pairs must be a NeuronPair or a sequence of them, got NoneType"),
+    (3, "pairs must be a NeuronPair or a sequence of them, got int"),
+    ([], "at least one NeuronPair is required"),
+    ("ab", r"pairs\[0\] must be a NeuronPair, got str"),
+    ([ns.NeuronPair(0.5, 0.5, 0.1), 1], r"pairs\[1\] must be a NeuronPair, got int"),
+])
+def test_every_entry_point_checks_pairs_with_one_rule(pairs, match):
+    # one check (neurons.as_pairs): the same ValueError from a run, a sweep and a bound
+    plant = scalar_plant()
+    calls = [lambda: ns.simulate(plant, pairs, 1.0, [1.0]), lambda: ns.Simulator(plant, pairs, 1.0, [1.0]),
+             lambda: ns.SweepBase(plant, pairs, [1.0], t_final=1.0), lambda: ns.theory.practical_bound(plant, pairs),
+             lambda: ns.theory.analog_equivalent(plant, pairs)]
+    for call in calls:
+        with pytest.raises(ValueError, match=match):
+            call()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import mpmath as mp
 import numpy as np
@@ -19,6 +20,7 @@ from neurospike.theory import bound as bd
 from neurospike.theory import l1_modal
 
 PAPER_PLANT = ns.Plant([[1.0]], [[1.0]], [[1.0]])
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 # --------------------------------------------------------------------------- stiff plants
@@ -58,6 +60,35 @@ def test_stiff_plant_is_tight_and_cheap():
     assert float(exact[0]) == pytest.approx(7.515, rel=1e-4) and float(exact[1]) == pytest.approx(3.99, rel=1e-4)
 
 
+def test_stiff_plant_in_a_design_loop_is_tight_too():
+    """rigorous=False (a design's inner evaluations) took the float march on every plant: 457 for
+    the exact 3.99, after 400,000 steps. On a stiff loop the enclosure is the cheaper of the two."""
+    plant, pairs = _stiff_loop()
+    b = bd.practical_bound(plant, pairs, initial_state=[1.0, -1.0], rigorous=False)
+    for u, e in zip(b.ultimate, _decoupled_exact(plant, pairs)):
+        assert mp.mpf(float(u)) >= e and u <= float(e) * (1 + 1e-5), (u, e)
+    # a loop that is not stiff keeps the march
+    assert not bd.practical_bound(PAPER_PLANT, ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), rigorous=False).rigorous
+
+
+def test_stiff_plant_transient_follows_each_mode():
+    """The bounds for all t on the stiff plant: decoupled loops, potentials at 0, so w0 = x0 and each
+    state's free response is x0_k e^{lam_k t} exactly (a Lyapunov envelope gave the fast state 451)."""
+    plant, pairs = _stiff_loop()
+    x0 = [1.0, -1.0]
+    b = bd.practical_bound(plant, pairs, initial_state=x0)
+    exact = _decoupled_exact(plant, pairs)
+    mp.mp.dps = 40
+    for u, e, x in zip(b.uniform, exact, x0):  # |x_k(t)| <= ultimate_k + |x0_k| e^{lam_k t}
+        assert u == pytest.approx(float(e + abs(mp.mpf(x))), rel=1e-9)
+    # the slow state's free response |x0_1| e^{-0.001 t} is within 1% of |x|_inf's bound at ln(1/0.0752..)/0.001
+    settle = mp.log(abs(mp.mpf(x0[0])) / (mp.mpf(b.settle_rtol) * mp.mpf(float(b.ultimate_inf)))) / mp.mpf("0.001")
+    assert b.settling_time == pytest.approx(float(settle), rel=1e-6)
+    run = ns.simulate(plant, pairs, 5.0, x0)
+    dense = np.abs(run.sample(np.linspace(0.0, 5.0, 100_001)).states).max(axis=1)
+    assert np.all(dense <= b.uniform) and not b.check(run).violated
+
+
 @pytest.mark.parametrize("fast", [1e2, 1e4, 1e6, 1e8])
 def test_l1_cost_does_not_grow_with_stiffness(fast):
     """A_cl = diag(-0.001, -fast): the pieces proved stay few, the norms exact to rtol."""
@@ -71,15 +102,66 @@ def test_l1_cost_does_not_grow_with_stiffness(fast):
     assert enc.hi[0, 1] < 1e-20 and enc.hi[1, 0] < 1e-20  # structural zeros stay zero
 
 
-def test_repeated_eigenvalue_falls_back_and_says_so():
-    plant = ns.Plant(np.diag([0.2, 0.2]), np.eye(2), np.eye(2))  # two identical decoupled loops
-    pairs = [ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1, output=k, input=k) for k in range(2)]
-    b = bd.practical_bound(plant, pairs)
-    assert b.covered and not b.rigorous and "floating-point march" in b.method
-    assert "computed in floating point, with an error estimate" in str(b)
+def test_identical_loops_are_enclosed_block_by_block():
+    """An eigenvalue repeated across decoupled loops: each block is enclosed in Arb on its own.
+
+    Two copies of the stiff plant's slow loop beside its fast one (A_cl = diag(-0.001, -0.001,
+    -100)): Arb cannot isolate a repeated eigenvalue of the whole A_cl, and the floating-point
+    march it fell back to stopped at its step budget, 115x above the fast state's bound.
+    """
+    plant = ns.Plant(np.diag([0.5, 0.5, 0.0]), np.eye(3), np.eye(3))
+    slow, fast = _stiff_loop()[1]
+    pairs = [dataclasses.replace(slow, output=k, input=k) for k in (0, 1)] + [dataclasses.replace(fast, output=2, input=2)]
+    b = bd.practical_bound(plant, pairs, initial_state=[1.0, 1.0, -1.0])
+    assert b.covered and b.rigorous and "Arb" in b.method
     exact = _decoupled_exact(plant, pairs)
-    assert b.ultimate == pytest.approx([float(e) for e in exact], rel=1e-4)  # the march's own rtol
-    assert all(u >= float(e) for u, e in zip(b.ultimate, exact))
+    for u, e in zip(b.ultimate, exact):
+        assert mp.mpf(float(u)) >= e and u <= float(e) * (1 + 1e-5), (u, e)
+    enc = l1_modal.l1_enclosure(*(l1_modal.to_arb_mat(M) for M in (b.analog.A_cl, np.eye(3), np.eye(3))))
+    assert enc is not None and enc.pieces < 1500  # a few hundred per block, whatever the stiffness
+    assert enc.hi[0, 1] < 1e-300 and enc.hi[1, 2] < 1e-300  # no block feeds another
+    run = ns.simulate(plant, pairs, 60.0, [1.0, 1.0, -1.0])
+    assert not b.check(run).violated
+
+
+def _mixed_loops(slow, fast):
+    """Three decoupled loops seen through x = T x_loops: one coupled block of A_cl in which the
+    first two loops' eigenvalue is repeated exactly (x_i responds to loop k through T[i, k] alone)."""
+    T = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
+    Tinv = np.array([[1.0, 0.0, -1.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]])
+    plant = ns.Plant(T @ np.diag([slow[0], slow[0], fast[0]]) @ Tinv, T, Tinv)
+    pairs = [dataclasses.replace(slow[1], output=k, input=k) for k in (0, 1)] + [dataclasses.replace(fast[1], output=2,
+                                                                                                      input=2)]
+    loops = ns.Plant(np.diag([slow[0], slow[0], fast[0]]), np.eye(3), np.eye(3))
+    exact = [sum(abs(mp.mpf(T[i, k])) * e for k, e in enumerate(_decoupled_exact(loops, pairs))) for i in range(3)]
+    A_cl = ns.theory.analog_equivalent(plant, pairs).A_cl
+    assert A_cl[0, 0] == A_cl[1, 1] and A_cl[0, 2] != 0 and A_cl[1, 2] != 0
+    return plant, pairs, exact
+
+
+@pytest.mark.parametrize("stiff", [False, True])
+def test_repeated_eigenvalue_in_a_coupled_block_takes_floating_point_modes_and_says_so(stiff):
+    """Arb cannot isolate the repeated eigenvalue: the same closed-form integrals of floating-point
+    modes, tight and as cheap as isolated ones (the march took 400,000 steps on the stiff one)."""
+    slow, fast = _stiff_loop()[1]
+    plant, pairs, exact = (_mixed_loops((0.5, slow), (0.0, fast)) if stiff else
+                           _mixed_loops((0.2, ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1)),
+                                        (0.5, ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1))))
+    b = bd.practical_bound(plant, pairs)
+    assert b.covered and not b.rigorous and "floating-point modes" in b.method
+    assert "computed in floating point, with an error estimate" in str(b)
+    assert b.ultimate == pytest.approx([float(e) for e in exact], rel=1e-6)
+    assert all(u >= float(e) * (1 - 1e-12) for u, e in zip(b.ultimate, exact))
+
+
+def test_defective_block_falls_back_to_the_march_and_says_so():
+    """A Jordan block of A_cl has no modal form at all: the floating-point march."""
+    plant = ns.Plant([[0.2, 1.0], [0.0, 0.2]], np.eye(2), np.eye(2))  # A_cl = [[-0.8, 1], [0, -0.8]]
+    pairs = [ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1, output=k, input=k) for k in range(2)]
+    b = bd.practical_bound(plant, pairs, [1.0, 1.0])
+    assert b.covered and not b.rigorous and "floating-point march" in b.method
+    run = ns.simulate(plant, pairs, max(1.2 * b.settling_time, 10.0), [1.0, 1.0])
+    assert b.check(run).ok
 
 
 # --------------------------------------------------------------------------- disturbance and noise
@@ -183,7 +265,10 @@ def test_check_sees_peaks_between_jumps():
     assert c.ok
     assert np.all(c.observed_after_upper >= true_peak)            # proved sup >= the dense samples'
     assert np.all(c.observed_after <= true_peak * (1 + 1e-12))    # and attained at samples
-    assert np.all(c.observed_after_upper <= true_peak * (1 + 1e-3))
+    # and close to it: the proved sup covers the whole flow interval that straddles the settling
+    # time, so it is compared with the peak from one sample spacing before it
+    wider = res.sample(np.linspace(b.settling_time - c.spacing, res.t_end, 200_001)).states
+    assert np.all(c.observed_after_upper <= np.abs(wider).max(axis=1) * (1 + 1e-3))
     assert np.max(true_peak / np.maximum(sides, 1e-300)) > 1.01   # jump sides alone miss it
     # A bound between the jump-side maximum and the true peak is reported violated.
     lim = float((sides.max() + true_peak.max()) / 2)
@@ -270,3 +355,26 @@ def test_theorem_1_is_not_counted_on_disturbed_runs(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["theorem1_applies_to_run"] is False
     assert doc["practical_bound"]["disturbance_bound"][0] > 0 and doc["status"] == "guaranteed" and rc == 0
+
+
+def test_guarantee_for_signal_bounds_given_on_the_command_line(tmp_path, capsys):
+    """--disturbance-bound and --noise-bound: a guarantee for every signal within them, checked
+    against the scenario's run (within them too, or the command refuses before running)."""
+    clean = _toml(tmp_path, "clean.toml", SCALAR.format(t=10.0, x0=20.0, extra=""))
+    rc = main(["guarantee", clean, "--json", "--disturbance-bound", "0.05", "--noise-bound", "0.01"])
+    doc = json.loads(capsys.readouterr().out)
+    b = bd.practical_bound(PAPER_PLANT, ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), [20.0], disturbance=0.05,
+                           noise=0.01)
+    assert rc == 0 and doc["status"] == "guaranteed"
+    assert doc["practical_bound"]["disturbance_bound"] == [0.05] and doc["practical_bound"]["noise_bound"] == [0.01]
+    assert doc["practical_bound"]["ultimate_inf"] == b.ultimate_inf > 0.9375  # above the signal-free bound
+    # the signal-free run is checked against that bound, not against a new one without signals
+    assert b.check(ns.simulate(PAPER_PLANT, ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1), 10.0, [20.0])).bound is b
+    # the scenario's own disturbance reaches 0.1: a bound of 0.05 contradicts it (bad input, before the run)
+    rc = main(["guarantee", str(EXAMPLES / "paper_noisy.toml"), "--disturbance-bound", "0.05"])
+    assert rc == 2 and "above the bound" in capsys.readouterr().err
+    for bad in ("-1", "x", "inf"):
+        assert main(["guarantee", clean, "--noise-bound", bad]) == 2
+        assert "--noise-bound: expected" in capsys.readouterr().err
+    rc = main(["guarantee", clean, "--noise-bound", "0.1,0.2"])
+    assert rc == 2 and "noise needs 1 channel(s), got 2" in capsys.readouterr().err
