@@ -34,6 +34,7 @@ set(NEUROSPIKE_SOURCES
   cpp/src/flow_block.cpp
   cpp/src/flow_block_setup.cpp
   cpp/src/modal.cpp
+  cpp/src/decompositions.cpp
   cpp/src/monitor.cpp
   cpp/src/blocks.cpp
   cpp/src/simulator.cpp

@@ -150,8 +150,8 @@ System row_system(const System& base, const SweepRows& rows, std::size_t i) {
     matrix_of(s, e.matrix)(e.row, e.col) = rows.entry_values[i * E + q];
     new_A = new_A || e.matrix == 'A';
   }
-  // A row of its own A keeps its own modal basis, rather than taking turns in the base's slot.
-  if (new_A) s.modal_cache = make_modal_cache();
+  // A row of its own A keeps its own decompositions, rather than taking turns in the base's slot.
+  if (new_A) s.decompositions = make_decomposition_cache();
   const double tf = rows.t_final[i];
   if (rows.noise != nullptr) {
     try {

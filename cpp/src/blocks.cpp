@@ -2,33 +2,14 @@
 
 #include "neurospike/balance.hpp"
 
+#include "lapack.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
 #include <numeric>
 #include <sstream>
-
-// LAPACK and BLAS (Fortran interface, LP64; the hidden string lengths passed explicitly).
-extern "C" {
-void dgees_(const char* jobvs, const char* sort, int (*select)(const double*, const double*), const int* n,
-            double* a, const int* lda, int* sdim, double* wr, double* wi, double* vs, const int* ldvs,
-            double* work, const int* lwork, int* bwork, int* info, std::size_t, std::size_t);
-void dtrexc_(const char* compq, const int* n, double* t, const int* ldt, double* q, const int* ldq, int* ifst,
-             int* ilst, double* work, int* info, std::size_t);
-void dtrsyl_(const char* trana, const char* tranb, const int* isgn, const int* m, const int* n, const double* a,
-             const int* lda, const double* b, const int* ldb, double* c, const int* ldc, double* scale, int* info,
-             std::size_t, std::size_t);
-void dgemm_(const char* ta, const char* tb, const int* m, const int* n, const int* k, const double* alpha,
-            const double* a, const int* lda, const double* b, const int* ldb, const double* beta, double* c,
-            const int* ldc, std::size_t, std::size_t);
-void dtrsm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m, const int* n,
-            const double* alpha, const double* a, const int* lda, double* b, const int* ldb, std::size_t,
-            std::size_t, std::size_t, std::size_t);
-void dtrmm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m, const int* n,
-            const double* alpha, const double* a, const int* lda, double* b, const int* ldb, std::size_t,
-            std::size_t, std::size_t, std::size_t);
-}
 
 namespace neurospike {
 

@@ -188,23 +188,14 @@ std::string refusal_message(FlowMethod m, const Refusal& why) {
   return s.str();
 }
 
-// Above this cond(V) the modal flow's spike times drift from the exact ones by about the bar
-// of 1e-12 of the horizon: on the near-defective pairs -1, -1 - sep of
-// tests/python/test_block_plants.py (horizon 6) they are off by 4.4e-12 at cond(V) = 1e3,
-// 3.6e-12 at 2e3, 2.7e-11 at 4e3, against 1e-14 on the block path (its basis conditioned near
-// 1). Auto takes the block flow there when its basis is kBlockGain times better conditioned
-// (random plants, whose blocks are about as ill-conditioned as their modes, keep the modal
-// flow) and it pays.
-constexpr double kModalExactCondition = 1e3;
-constexpr double kBlockGain = 10.0;
 // The block flow pays by dimension alone where its series costs this many times less than the
 // Taylor flow's (sum size_b^2 against n^2): a single cluster of 34 states (the chain of equal
 // filters of tools/plants.py) runs 3.3x slower on the block path than on the Taylor path.
 constexpr double kSmallBlocks = 8.0;
 
 // The Auto policy: the modal flow where it is exact and pays; the block flow where the modal
-// one refuses the plant or is exact to cond(V) ulps only, and the block flow pays; else the
-// Taylor flow.
+// one refuses the plant as inexact (a Jordan block, close eigenvalues: see
+// kModalExactCondition) and the block flow pays; else the Taylor flow.
 std::unique_ptr<Flow> choose_flow(const System& system, Refusal* declined) {
   Refusal note;
   auto taylor = std::make_unique<TaylorFlow>(system);
@@ -225,9 +216,7 @@ std::unique_ptr<Flow> choose_flow(const System& system, Refusal* declined) {
   } else {
     Refusal why;
     std::unique_ptr<Flow> modal = ModalFlow::make(system, why);
-    const double cond = modal ? static_cast<const ModalFlow&>(*modal).basis().condition : 0.0;
-    // The block flow where the modal one is not exact, or exact to cond(V) ulps only.
-    if (modal ? cond > kModalExactCondition : why.inexact()) {
+    if (!modal && why.inexact()) {
       Refusal block_why;
       std::unique_ptr<Flow> block = BlockFlow::make(system, block_why);
       if (block) {
@@ -237,26 +226,16 @@ std::unique_ptr<Flow> choose_flow(const System& system, Refusal* declined) {
         const double nn = static_cast<double>(n) * static_cast<double>(n);
         const bool cheap = n >= kModalDimension && kSmallBlocks * b.series_cost() <= nn;
         const bool fast = b.has_fast_modes() && block->max_step() >= 4.0 * taylor->max_step();
-        if ((!modal || kBlockGain * b.condition() <= cond) && (cheap || fast)) {
-          if (declined) {
-            *declined = why;
-            if (modal) {
-              std::ostringstream s;
-              s << "cond(V) = " << cond << " > " << kModalExactCondition
-                << ": the modal flow would be exact to about cond(V) ulps only (the block basis: " << b.condition() << ")";
-              *declined = {RefusalReason::IllConditioned, s.str()};
-            }
-          }
+        if (cheap || fast) {
+          if (declined) *declined = why;
           return block;
         }
         block_why = b.fast_cluster() ? Refusal{RefusalReason::FastCluster, "a fast cluster of eigenvalues sets its step"}
                     : b.has_fast_modes() ? Refusal{RefusalReason::TooSmall, "its fast modes lengthen the step less than 4x"}
                                          : Refusal{RefusalReason::NoFastModes, "no block is fast against the loop's other rates"};
       }
-      if (!modal) {
-        why.detail += std::string("; the block flow: ") + to_string(block_why.reason) +
-                      (block_why.detail.empty() ? "" : " (" + block_why.detail + ")");
-      }
+      why.detail += std::string("; the block flow: ") + to_string(block_why.reason) +
+                    (block_why.detail.empty() ? "" : " (" + block_why.detail + ")");
     }
     if (!modal) {
       note = why;

@@ -30,7 +30,7 @@ class BlockFlow final : public Flow {
   // The block flow of `system`, or null with the reason in `why` when the decomposition is
   // ill-conditioned or failed.
   static std::unique_ptr<Flow> make(const System& system, Refusal& why);
-  BlockFlow(const System& system, BlockDecomposition blocks);
+  BlockFlow(const System& system, const BlockDecomposition& blocks);
 
   // True when some block is carried by its exponential or folded once it has decayed (fast
   // against the loop's leaks).

@@ -2,6 +2,7 @@
 // bases and the fast clusters' scalings, and everything the steps of flow_block.cpp read.
 #include "flow_block.hpp"
 
+#include "neurospike/decompositions.hpp"
 #include "neurospike/modal.hpp"
 
 #include "flow_rules.hpp"
@@ -83,13 +84,13 @@ bool cluster_scaling(const Block& b, Eigen::VectorXd& s, double& decay, double& 
 }  // namespace
 
 std::unique_ptr<Flow> BlockFlow::make(const System& system, Refusal& why) {
-  BlockDecomposition d = block_decomposition(system.A);
-  if (d.info != BlockInfo::Success) {
-    why = {d.info == BlockInfo::IllConditioned ? RefusalReason::IllConditioned : RefusalReason::DecompositionFailed,
-           std::string("block decomposition: ") + to_string(d.info) + (d.message.empty() ? "" : ", " + d.message)};
+  const std::shared_ptr<const BlockDecomposition> d = system.decompositions->blocks(system.A);
+  if (d->info != BlockInfo::Success) {
+    why = {d->info == BlockInfo::IllConditioned ? RefusalReason::IllConditioned : RefusalReason::DecompositionFailed,
+           std::string("block decomposition: ") + to_string(d->info) + (d->message.empty() ? "" : ", " + d->message)};
     return nullptr;
   }
-  auto flow = std::make_unique<BlockFlow>(system, std::move(d));
+  auto flow = std::make_unique<BlockFlow>(system, *d);
   const double limit = BlockOptions{}.max_condition;
   if (!(flow->condition() <= limit)) {
     std::ostringstream s;
@@ -100,7 +101,7 @@ std::unique_ptr<Flow> BlockFlow::make(const System& system, Refusal& why) {
   return flow;
 }
 
-BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, FlowMethod::Block) {
+BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : Flow(system, FlowMethod::Block) {
   double mu_max = 0.0;
   for (double m : mu_) mu_max = std::max(mu_max, m);
   const std::vector<Block>& blocks = d.blocks;
@@ -110,8 +111,8 @@ BlockFlow::BlockFlow(const System& system, BlockDecomposition d) : Flow(system, 
                    [&](std::size_t a, std::size_t b) { return speed(blocks[a]) > speed(blocks[b]); });
   const std::size_t nfast = fast_prefix(blocks, order, mu_max, false);
   const std::size_t nall = fast_prefix(blocks, order, mu_max, true);
-  X_ = std::move(d.X);
-  Xinv_ = std::move(d.Xinv);
+  X_ = d.X;
+  Xinv_ = d.Xinv;
   double worst_w = 1.0;  // the largest cond_1 of a fast pair's real basis or a cluster's scaling
   // Fast clusters are folded once decayed (see cluster_scaling). With a disturbance (no
   // particular solution of a cluster here) or where that fails, they stay in the series and set

@@ -3,18 +3,31 @@
 #include "flow_modal.hpp"
 
 #include "flow_rules.hpp"
+#include "neurospike/decompositions.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 namespace neurospike {
 
 using namespace flow_rules;
 
 std::unique_ptr<Flow> ModalFlow::make(const System& system, Refusal& why) {
-  std::shared_ptr<const ModalBasis> basis = system.modal_cache->get(system.A, &why);
+  std::shared_ptr<const ModalBasis> basis = system.decompositions->modal(system.A, &why);
   if (!basis) return nullptr;
+  if (basis->condition > kModalExactCondition && basis->max_sensitivity > 0.5 * kModalExactCondition) {
+    const std::shared_ptr<const BlockDecomposition> d = system.decompositions->blocks(system.A);
+    if (d->info == BlockInfo::Success && kBlockGain * d->condition <= basis->condition) {
+      std::ostringstream s;
+      s << "cond(V) = " << basis->condition << " > " << kModalExactCondition << ", against " << d->condition
+        << " for the block basis: close eigenvalues, which the modal flow resolves to about cond(V) ulps only "
+        << "and flow='block' keeps in one block";
+      why = {RefusalReason::IllConditioned, s.str()};
+      return nullptr;
+    }
+  }
   return std::make_unique<ModalFlow>(system, std::move(basis));
 }
 

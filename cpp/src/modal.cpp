@@ -2,13 +2,14 @@
 
 #include "neurospike/balance.hpp"
 
-#include <Eigen/Eigenvalues>
+#include "lapack.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <numeric>
+#include <vector>
 
 namespace neurospike {
 
@@ -44,17 +45,40 @@ struct Acc {
 
 using Cd = std::complex<double>;
 
+// One column of A times (vr, vi) added to the double-double accumulators of every row: the
+// rows are independent, so the loop vectorises (4 rows at a time with FMA, in the clone for
+// x86-64-v3; the default clone calls fma from libm). Both clones give the same bits: every
+// product is exact and the sums run in the same order.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+#endif
+void add_column(const double* __restrict a, double br, double bi, Eigen::Index n, double* __restrict hr,
+                double* __restrict lr, double* __restrict hi, double* __restrict li) {
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double pr = a[i] * br, er = std::fma(a[i], br, -pr);
+    const double sr = hr[i] + pr, tr = sr - hr[i];
+    lr[i] += ((hr[i] - (sr - tr)) + (pr - tr)) + er;
+    hr[i] = sr;
+    const double pi = a[i] * bi, ei = std::fma(a[i], bi, -pi);
+    const double si = hi[i] + pi, ti = si - hi[i];
+    li[i] += ((hi[i] - (si - ti)) + (pi - ti)) + ei;
+    hi[i] = si;
+  }
+}
+
 // r = A v - lambda v, each component from exact products summed in double-double: the
 // residual of a good eigenpair is a few ulps of ||A|| |v|, which double arithmetic cannot see.
 Eigen::VectorXcd residual(const Eigen::MatrixXd& A, const Eigen::VectorXcd& v, Cd lambda) {
   const Eigen::Index n = A.rows();
+  std::vector<double> acc(4 * static_cast<std::size_t>(n), 0.0);
+  double* hr = acc.data();
+  double* lr = hr + n;
+  double* hi = lr + n;
+  double* li = hi + n;
+  for (Eigen::Index j = 0; j < n; ++j) add_column(A.col(j).data(), v[j].real(), v[j].imag(), n, hr, lr, hi, li);
   Eigen::VectorXcd r(n);
   for (Eigen::Index i = 0; i < n; ++i) {
-    Acc re, im;
-    for (Eigen::Index j = 0; j < n; ++j) {
-      re.add_prod(A(i, j), v[j].real());
-      im.add_prod(A(i, j), v[j].imag());
-    }
+    Acc re{hr[i], lr[i]}, im{hi[i], li[i]};
     re.add_prod(-lambda.real(), v[i].real());
     re.add_prod(lambda.imag(), v[i].imag());
     im.add_prod(-lambda.real(), v[i].imag());
@@ -75,9 +99,10 @@ Eigen::VectorXcd residual(const Eigen::MatrixXd& A, const Eigen::VectorXcd& v, C
 void refine(const Eigen::MatrixXd& A, Eigen::MatrixXcd& Vc, Eigen::VectorXcd& lam, const std::vector<Eigen::Index>& conj_of,
             int iterations) {
   const Eigen::Index n = A.rows();
-  Eigen::MatrixXcd R(n, n), D(n, n);
+  const int ni = static_cast<int>(n);
+  Eigen::MatrixXcd R(n, n), D(n, n), C(n, n), LU(n, n), VD(n, n);
+  std::vector<int> pivots(static_cast<std::size_t>(n));
   for (int it = 0; it < iterations; ++it) {
-    const Eigen::MatrixXcd W = Vc.partialPivLu().inverse();
     for (Eigen::Index j = 0; j < n; ++j) {
       const Eigen::Index c = conj_of[static_cast<std::size_t>(j)];
       if (c < j) {
@@ -86,7 +111,13 @@ void refine(const Eigen::MatrixXd& A, Eigen::MatrixXcd& Vc, Eigen::VectorXcd& la
         R.col(j) = residual(A, Vc.col(j), lam[j]);
       }
     }
-    const Eigen::MatrixXcd C = W * R;  // each residual in the eigenbasis
+    // Each residual in the eigenbasis, C = Vc^-1 R (LAPACK: the complex products are most of
+    // the set-up's cost after the eigensolver).
+    LU = Vc;
+    C = R;
+    int info = 0;
+    zgesv_(&ni, &ni, LU.data(), &ni, pivots.data(), C.data(), &ni, &info);
+    if (info != 0) return;  // Vc singular: the condition check of the caller refuses the basis
     for (Eigen::Index j = 0; j < n; ++j) lam[j] += C(j, j);
     for (Eigen::Index j = 0; j < n; ++j)
       for (Eigen::Index k = 0; k < n; ++k) {
@@ -95,10 +126,45 @@ void refine(const Eigen::MatrixXd& A, Eigen::MatrixXcd& Vc, Eigen::VectorXcd& la
         // Modes of (nearly) the same eigenvalue are one eigenspace: no correction between them.
         D(k, j) = (k != j && std::abs(gap) > 1e-8 * (std::abs(lam[j]) + std::abs(lam[k]))) ? -C(k, j) / gap : Cd(0.0);
       }
-    Vc += Vc * D;
+    const Cd one(1.0, 0.0), zero(0.0, 0.0);
+    zgemm_("N", "N", &ni, &ni, &ni, &one, Vc.data(), &ni, D.data(), &ni, &zero, VD.data(), &ni, 1, 1);
+    Vc += VD;
     // A first-order correction leaves an error of about its square: below 1e-8 it is done.
     if (D.cwiseAbs().maxCoeff() <= 1e-8) break;
   }
+}
+
+// The real eigenvectors W and the block-diagonal D0 of A (A W = W D0), in the form Eigen's
+// pseudo-eigenvectors take: a pair a +- i b (b > 0) has the columns u, w of the eigenvector
+// u + i w of a + i b and the block [[a, b], [-b, a]]. LAPACK's dgeev (what numpy.linalg.eig
+// calls): 3-5x faster than Eigen's EigenSolver from n = 64 on, which would dominate the set-up.
+bool eigenpairs(const Eigen::MatrixXd& As, Eigen::MatrixXd& W, Eigen::MatrixXd& D0) {
+  const int n = static_cast<int>(As.rows()), one = 1;
+  Eigen::MatrixXd a = As;
+  W.resize(n, n);
+  std::vector<double> wr(static_cast<std::size_t>(n)), wi(static_cast<std::size_t>(n));
+  int info = 0, lwork = -1;
+  double query = 0.0, vl = 0.0;
+  dgeev_("N", "V", &n, a.data(), &n, wr.data(), wi.data(), &vl, &one, W.data(), &n, &query, &lwork, &info, 1, 1);
+  if (info != 0) return false;
+  lwork = static_cast<int>(query);
+  std::vector<double> work(static_cast<std::size_t>(std::max(lwork, 1)));
+  dgeev_("N", "V", &n, a.data(), &n, wr.data(), wi.data(), &vl, &one, W.data(), &n, work.data(), &lwork, &info,
+         1, 1);
+  if (info != 0) return false;
+  D0 = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < n; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    D0(i, i) = wr[u];
+    // dgeev stores a pair with wi > 0 first: columns i, i + 1 are u, w.
+    if (wi[u] > 0.0 && i + 1 < n) {
+      D0(i + 1, i + 1) = wr[u];
+      D0(i, i + 1) = wi[u];
+      D0(i + 1, i) = -wi[u];
+      ++i;
+    }
+  }
+  return true;
 }
 
 }  // namespace
@@ -118,10 +184,8 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why
   for (Eigen::Index i = 0; i < n; ++i)
     for (Eigen::Index j = 0; j < n; ++j)
       As(i, j) = std::ldexp(As(i, j), e[static_cast<std::size_t>(j)] - e[static_cast<std::size_t>(i)]);
-  Eigen::EigenSolver<Eigen::MatrixXd> es(As, true);
-  if (es.info() != Eigen::Success) return failed("the eigenvalue iteration did not converge");
-  Eigen::MatrixXd W = es.pseudoEigenvectors();
-  const Eigen::MatrixXd D0 = es.pseudoEigenvalueMatrix();
+  Eigen::MatrixXd W, D0;
+  if (!eigenpairs(As, W, D0)) return failed("the eigenvalue iteration (dgeev) did not converge");
   if (!W.allFinite() || !D0.allFinite()) return failed("the eigenvectors are not finite");
 
   std::vector<Mode> modes;
@@ -129,7 +193,7 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why
     Mode m;
     m.col = static_cast<int>(i);
     if (i + 1 < n && D0(i, i + 1) != 0.0) {
-      // Eigen's 2x2 block of the pair a +- i b is [[a, b], [-b, a]].
+      // The 2x2 block of the pair a +- i b is [[a, b], [-b, a]].
       const double a = D0(i, i), b = D0(i, i + 1);
       if (D0(i + 1, i) != -b || D0(i + 1, i + 1) != a) return failed("a complex pair's block is not in normal form");
       m.pair = true;
@@ -226,6 +290,9 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why
   }
   out.modes = std::move(modes);
   out.condition = cond;
+  out.max_sensitivity = 0.0;
+  for (Eigen::Index j = 0; j < n; ++j)
+    out.max_sensitivity = std::max(out.max_sensitivity, W.col(j).norm() * Winv.row(j).norm());
   out.slow_rate = 0.0;
   return true;
 }
@@ -261,29 +328,5 @@ bool modal_basis(const Eigen::MatrixXd& A, double mu_max, ModalBasis& out, Refus
   for (std::size_t j = 0; j < fast.size(); ++j) out.modes[j].fast = fast[j] != 0;
   return true;
 }
-
-std::shared_ptr<const ModalBasis> ModalCache::get(const Eigen::MatrixXd& A, Refusal* why) {
-  {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    if (computed_ && A.rows() == A_.rows() && A.cols() == A_.cols() && A == A_) {
-      if (why && !basis_) *why = refusal_;
-      return basis_;
-    }
-  }
-  // Outside the lock: threads of a batch wait for nobody's O(n^3).
-  auto basis = std::make_shared<ModalBasis>();
-  std::shared_ptr<const ModalBasis> result;
-  Refusal refusal;
-  if (modal_decomposition(A, *basis, &refusal)) result = std::move(basis);
-  if (why && !result) *why = refusal;
-  const std::lock_guard<std::mutex> lock(mutex_);
-  A_ = A;
-  basis_ = result;
-  refusal_ = std::move(refusal);
-  computed_ = true;
-  return result;
-}
-
-std::shared_ptr<ModalCache> make_modal_cache() { return std::make_shared<ModalCache>(); }
 
 }  // namespace neurospike

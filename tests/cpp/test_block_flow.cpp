@@ -1,6 +1,7 @@
 // The block path: its flow against the matrix exponential on a Jordan block behind fast real
 // and complex poles, its runs against the Taylor path on defective, clustered and forced
 // plants, chunked runs, and where Auto takes it.
+#include "neurospike/decompositions.hpp"
 #include "neurospike/simulator.hpp"
 
 #include <gtest/gtest.h>
@@ -306,14 +307,23 @@ TEST(BlockFlow, WhereAutoTakesIt) {
   Refusal declined;
   EXPECT_TRUE(make_flow(jordan_soft, FlowMethod::Auto, &declined)->method() == FlowMethod::Taylor);
   EXPECT_EQ(make_flow(jordan_soft, FlowMethod::Block)->method(), FlowMethod::Block);
-  // A near-defective pair the modal gate lets through (cond(V) ~ 4e3) behind a fast pole:
-  // the block flow, exact where the modal one is exact to cond(V) ulps.
+  // A near-defective pair (cond(V) ~ 5e3, below the modal flow's outer gate of 1e4) behind a
+  // fast pole: the modal flow, exact to cond(V) ulps only, refuses it and says why; Auto takes
+  // the block flow, exact.
   Eigen::MatrixXd N = Eigen::MatrixXd::Zero(3, 3);
   N << -1.0, 1.0, 0.3, 0.0, -1.0 - 5e-4, 0.5, 0.0, 0.0, -1e4;
   const System near = rotated(N, rng, 0.5);
-  EXPECT_TRUE(make_flow(near, FlowMethod::Modal)->method() == FlowMethod::Modal);
+  try {
+    make_flow(near, FlowMethod::Modal);
+    ADD_FAILURE() << "the modal flow took a near-defective pair";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("close eigenvalues"), std::string::npos) << e.what();
+  }
   EXPECT_TRUE(make_flow(near, FlowMethod::Auto, &declined)->method() == FlowMethod::Block);
   EXPECT_EQ(declined.reason, RefusalReason::IllConditioned) << declined.detail;
+  // Well apart (cond(V) ~ 1e2), the same plant keeps the modal flow when forced.
+  N(1, 1) = -1.02;
+  EXPECT_TRUE(make_flow(rotated(N, rng, 0.5), FlowMethod::Modal)->method() == FlowMethod::Modal);
   // A double pole far out (a fast Jordan block): folded once decayed, the block flow; with a
   // disturbance it stays in the series and sets the step: exact, but Auto keeps the Taylor
   // flow and says why.
@@ -346,4 +356,24 @@ TEST(BlockFlow, WhereAutoTakesIt) {
   many.B = Eigen::MatrixXd::Ones(40, 1);
   many.C = Eigen::MatrixXd::Ones(1, 40);
   EXPECT_TRUE(make_flow(many, FlowMethod::Auto, &declined)->method() == FlowMethod::Block) << declined.detail;
+}
+
+TEST(DecompositionCache, ComputesEachOnceAndForgetsAChangedMatrix) {
+  // Every flow of a System (Auto's trial of both methods, the sampling of a result, the runs of
+  // a batch) shares one modal basis and one block decomposition; a changed A gets new ones.
+  System s = fast_double_pole(1e5);
+  const auto d1 = s.decompositions->blocks(s.A);
+  make_flow(s, FlowMethod::Block);
+  make_flow(s, FlowMethod::Auto);
+  EXPECT_EQ(s.decompositions->blocks(s.A).get(), d1.get());
+  EXPECT_EQ(d1->info, BlockInfo::Success);
+  Refusal why;
+  EXPECT_EQ(s.decompositions->modal(s.A, &why), nullptr);  // a Jordan block: no modal basis
+  EXPECT_EQ(why.reason, RefusalReason::Defective) << why.detail;
+  s.A(0, 0) = -0.5;  // no longer the matrix the decompositions describe
+  const auto d2 = s.decompositions->blocks(s.A);
+  EXPECT_NE(d2.get(), d1.get());
+  ASSERT_EQ(d2->info, BlockInfo::Success);
+  const Eigen::MatrixXd back = d2->X * d2->block_diagonal() * d2->Xinv;
+  EXPECT_LT((back - s.A).norm(), 1e-9 * s.A.norm());  // it describes the new A
 }

@@ -116,7 +116,7 @@ def test_a_refused_method_says_why():
         ns.simulate(plant, PAIR, 1.0, X0, flow="modal")
     sim = ns.Simulator(plant, PAIR, 1.0, X0)
     assert sim.flow == "block"  # "auto" takes the block flow, and says why not the modal one
-    assert sim.flow_declined.startswith(("defective", "ill-conditioned")) and "cond(V)" in sim.flow_declined
+    assert sim.flow_declined.startswith(("defective", "ill-conditioned")) and "Jordan block" in sim.flow_declined
     assert ns.Simulator(stiff(), PAIR, 1.0, X0).flow_declined == ""
     assert ns.Simulator(stiff(), PAIR, 1.0, X0, flow="taylor").flow_declined == ""
 

@@ -223,10 +223,10 @@ struct FlowMethodInfo {
 const std::vector<FlowMethodInfo>& flow_methods();
 
 // The flow of `system` by `method`; Auto picks the method (the one place that policy lives):
-// Modal where it is exact (a basis conditioned better than kMaxModalCondition) and pays
-// (n >= 32, or fast modes that make the steps at least 4x longer); Block where Modal refuses
-// the plant (a Jordan block, an ill-conditioned basis) or its basis is conditioned worse than
-// kModalExactCondition, with the same rule of pay; else Taylor. For Auto,
+// Modal where it is exact (a basis conditioned better than kMaxModalCondition, or than
+// kModalExactCondition where the block basis is kBlockGain times better) and pays (n >= 32,
+// or fast modes that make the steps at least 4x longer); Block where Modal refuses the plant
+// as inexact (a Jordan block, close eigenvalues), with the same rule of pay; else Taylor. For Auto,
 // `declined` (if given) gets why the other methods were not taken. A forced method that
 // refuses the plant throws std::invalid_argument with its reason.
 std::unique_ptr<Flow> make_flow(const System& system, FlowMethod method = FlowMethod::Auto,

@@ -8,7 +8,6 @@
 
 #include <complex>
 #include <memory>
-#include <mutex>
 #include <vector>
 
 namespace neurospike {
@@ -29,6 +28,10 @@ struct ModalBasis {
   Eigen::MatrixXd V, Vinv;  // x = V f, f = Vinv x (caller's coordinates, balancing folded in)
   std::vector<Mode> modes;
   double condition = 0.0;   // ||V||_1 ||Vinv||_1
+  // max_j ||V e_j||_2 ||e_j^T Vinv||_2: the largest eigenvalue condition number (of a pair's
+  // real columns), how much one mode can move. cond(V) grows with n on random plants (2e3 at
+  // n = 256) while this stays below 100; a near-defective pair raises both, to about 1/sep.
+  double max_sensitivity = 0.0;
   double slow_rate = 0.0;   // largest |lambda| of the modes that are not fast, and the leaks
 };
 
@@ -39,6 +42,17 @@ inline constexpr double kFastGap = 8.0;
 // Largest eigenvector condition number accepted: the modal model of the flow is exact to
 // about that many ulps of the state, so beyond it the Taylor path (exact to a few) is kept.
 inline constexpr double kMaxModalCondition = 1e4;
+// Above this cond(V), with a mode of sensitivity above half of it (close eigenvalues: a
+// near-defective pair has cond(V) about twice its sensitivity), and where the block
+// decomposition's basis is kBlockGain times better conditioned, the modal flow is refused: its
+// spike times drift from the exact ones by about the bar of 1e-12 of the horizon. On the
+// near-defective pairs -1, -1 - sep of tests/python/test_block_plants.py (horizon 6) they are
+// off by 4.4e-12 at cond(V) = 1e3, 3.6e-12 at 2e3, 2.7e-11 at 4e3, against 1e-14 on the block
+// path, which keeps the pair in one block (its basis conditioned near 1). Random plants, whose
+// cond(V) grows with n while no mode is sensitive, keep the modal flow without the block
+// decomposition's cost.
+inline constexpr double kModalExactCondition = 1e3;
+inline constexpr double kBlockGain = 10.0;
 
 // The modal basis of A (balanced in powers of two first, which undoes units exactly), with
 // the fast modes marked against the leaks mu_max. False, leaving `out` unspecified, when A is
@@ -53,20 +67,5 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why
 // rate, the largest |lambda| of the others and the leaks.
 double fast_modes(const std::vector<Mode>& modes, double mu_max, std::vector<char>& fast);
 
-// The decomposition of one A, kept: flows of the same plant share it (see System), and an A
-// changed since gives a new one. Fast modes are not marked (Flow marks them for its leaks).
-class ModalCache {
- public:
-  // The decomposition of A, or null (with the reason in `why`, if given) if it has none; safe
-  // from any thread.
-  std::shared_ptr<const ModalBasis> get(const Eigen::MatrixXd& A, Refusal* why = nullptr);
-
- private:
-  std::mutex mutex_;
-  bool computed_ = false;
-  Eigen::MatrixXd A_;
-  std::shared_ptr<const ModalBasis> basis_;
-  Refusal refusal_;
-};
 
 }  // namespace neurospike

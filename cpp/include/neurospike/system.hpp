@@ -9,8 +9,8 @@
 
 namespace neurospike {
 
-class ModalCache;  // modal.hpp
-std::shared_ptr<ModalCache> make_modal_cache();
+class DecompositionCache;  // decompositions.hpp
+std::shared_ptr<DecompositionCache> make_decomposition_cache();
 
 // A pair of leaky integrate-and-fire neurons watching output `output` of the plant and
 // kicking input `input`. Index 0 is neuron 1 (integrates max(0, y), fires -alpha),
@@ -47,9 +47,10 @@ struct System {
   Eigen::MatrixXd E;  // (n, v.channels()); ignored when v is empty
   PiecewiseLinear disturbance;  // v
   PiecewiseLinear noise;        // w, one channel per output
-  // The modal basis of A, computed by the first flow that needs it and shared by every copy
-  // of this System (the runs of a batch, the sampling of a result): it costs O(n^3).
-  std::shared_ptr<ModalCache> modal_cache = make_modal_cache();
+  // The modal basis and the block decomposition of A, computed by the first flow that needs
+  // them and shared by every copy of this System (the runs of a batch, the sampling of a
+  // result): each costs O(n^3).
+  std::shared_ptr<DecompositionCache> decompositions = make_decomposition_cache();
 
   Eigen::Index nstates() const { return A.rows(); }
   Eigen::Index npairs() const { return static_cast<Eigen::Index>(pairs.size()); }
