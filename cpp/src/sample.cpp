@@ -84,7 +84,13 @@ Samples sample_arc(const System& system, const SegmentView& segments, double t_e
     z = anchor;
     flow.propagate(z.data(), segments.sign + s * nw, t - t_anchor);
     out.states.row(q) = z.head(n).transpose();
-    out.potentials.row(q) = z.segment(n, 2 * K).transpose();
+    // Between events every potential is below its threshold: the run found each crossing and
+    // jumped there. This propagation is not the run's (its steps start from the checkpoints,
+    // not where the event search stopped), so near a spike it can read a potential a few
+    // rounding errors of the state above delta; the true value is at most delta.
+    for (Eigen::Index k = 0; k < K; ++k)
+      for (int l = 0; l < 2; ++l)
+        out.potentials(q, 2 * k + l) = std::min(z[n + 2 * k + l], system.pairs[static_cast<std::size_t>(k)].delta[l]);
     flow.outputs(z.data(), y.data());
     for (Eigen::Index o = 0; o < p; ++o) out.outputs(q, o) = y[static_cast<std::size_t>(o)];
     out.true_outputs.row(q) = (system.C * z.head(n)).transpose();

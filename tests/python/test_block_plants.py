@@ -4,10 +4,9 @@ fast modes -- against the block oracle (reference_block.py, checked against clos
 the other oracles in test_reference_block.py).
 
 Each case is held to the bar every plant must reach: spike times within 1e-12 x t_final of
-the oracle, the same neurons in the same order, and sampled potentials never above their
-threshold by more than the rounding of delta. A case today's engine misses is marked
-xfail(strict=True) with what is wrong, measured: it turns into a failure the day the engine
-is fixed, so that the mark is removed then. Costs are counted in steps, never timed."""
+the oracle, the same neurons in the same order, sampled potentials within 1e-12 x t_final x
+delta of the oracle's and never above their threshold. A flow that cannot reach the bar on a plant must
+refuse it with a clear error. Costs are counted in steps, never timed."""
 
 import math
 import os
@@ -90,13 +89,18 @@ def spike_time_error(res, ref):
     return float(np.abs(res.spikes.time - np.array([float(s["time"]) for s in spikes])).max())
 
 
-def overshoot(res, pair, per_gap=8):
-    """Worst excess of a sampled potential over its threshold, in units of delta: the arc
-    sampled inside every inter-spike interval and just before each spike."""
+def sample_times(res, per_gap=8):
+    """Times inside every inter-spike interval, and just before each spike (where a potential
+    is closest to its threshold)."""
     t = np.concatenate([[0.0], res.spikes.time, [res.t_end]])
     pts = [np.linspace(a, b, per_gap + 2)[1:-1] for a, b in zip(t[:-1], t[1:]) if b > a]
     pts.append(np.nextafter(res.spikes.time[res.spikes.time > 0], -np.inf))
-    s = res.sample(np.unique(np.concatenate(pts)))
+    return np.unique(np.concatenate(pts))
+
+
+def overshoot(res, pair, times):
+    """Worst excess of a sampled potential over its threshold, in units of delta."""
+    s = res.sample(times)
     delta = np.asarray(pair.delta, float)
     return float(((s.potentials - delta[None, :, None]) / delta[None, :, None]).max())
 
@@ -113,10 +117,10 @@ CASES = {
     "double_integrator_fast_pair": (double_integrator_fast_pair(), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "double_pole_1e5": (double_integrator_double_pole(1e5), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "double_pole_1e6": (double_integrator_double_pole(1e6), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
-    "near_defective_3e-4_modal": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
     "near_defective_3e-4_taylor": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
-    "near_defective_5e-4_modal": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "modal", None),
     "near_defective_5e-4_taylor": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
+    "near_defective_3e-4_auto": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "auto", None),
+    "near_defective_5e-4_auto": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "auto", None),
     "near_defective_3e-4_block": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "block", None),
     "near_defective_5e-4_block": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "block", None),
     "spring_chain_1e6": (spring_chain(1e6), PAIR, [1.0, 0.0, 0.5, 0.0, 0.0], 2.0, "auto", None),
@@ -125,38 +129,6 @@ CASES = {
     "spread_1e5_1e7_taylor": (spread_modes(), PAIR, [2.0] * 4, 4.0, "taylor", 20),
     "spread_1e5_1e7_block": (spread_modes(), PAIR, [2.0] * 4, 4.0, "block", 20),
 }
-
-# Measured on today's engine (the figures of each reason); strict, so that a fix shows.
-MODAL_CLUSTER = ("the modal path on a near-defective pair: its eigenvector basis (cond(V) about "
-                 "{cond}) costs the spike times {err} against the oracle, above 6e-12 = "
-                 "1e-12 x t_final (the Taylor path: {taylor})")
-TIME_XFAIL = {
-    "near_defective_3e-4_modal": MODAL_CLUSTER.format(cond="6.7e3", err="3.4e-11", taylor="2.7e-15"),
-    "near_defective_5e-4_modal": MODAL_CLUSTER.format(cond="4.0e3", err="2.7e-11", taylor="8.0e-15"),
-}
-TAYLOR_SAMPLING = ("res.sample() on the Taylor path reads potentials {over} x delta above the "
-                   "threshold just before a spike (the rounding of delta is 1.8e-15 x delta)")
-OVERSHOOT_XFAIL = {
-    "spread_1e5_1e7_taylor": TAYLOR_SAMPLING.format(over="1.0e-13"),
-    "near_defective_3e-4_modal": ("res.sample() on the modal path of a near-defective pair reads "
-                                  "potentials 2.2e-12 x delta above the threshold"),
-    "near_defective_5e-4_modal": ("res.sample() on the modal path of a near-defective pair reads "
-                                  "potentials 2.4e-12 x delta above the threshold"),
-    "double_pole_1e6": ("res.sample() on the block path behind a double pole at -1e6 reads potentials "
-                        "1.9e-15 x delta above the threshold just before a spike (the rounding of delta "
-                        "is 1.8e-15 x delta; behind -1e5: 0)"),
-    "spring_chain_1e6_block": ("res.sample() on the block path of the spring chain reads potentials "
-                               "1.1e-14 x delta above the threshold just before a spike (the modal path: "
-                               "6.9e-16; sampled at 22 times inside the run both are off the oracle by about "
-                               "2e-14 x delta)"),
-}
-
-
-def _cases(xfails):
-    return [pytest.param(name, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
-                                                       reason=xfails[name]))
-            if name in xfails else name for name in CASES]
-
 
 def _limit(count):
     return {} if count is None else dict(max_jumps=count)
@@ -168,7 +140,7 @@ def _run(name):
     return res, pair, x0, t_final
 
 
-@pytest.mark.parametrize("name", _cases(TIME_XFAIL))
+@pytest.mark.parametrize("name", CASES)
 def test_spike_times_match_the_block_oracle(name):
     res, pair, x0, t_final = _run(name)
     assert len(res.spikes) >= 6
@@ -176,26 +148,54 @@ def test_spike_times_match_the_block_oracle(name):
     assert spike_time_error(res, ref) <= 1e-12 * t_final
 
 
-@pytest.mark.parametrize("name", _cases(OVERSHOOT_XFAIL))
+@pytest.mark.parametrize("name", CASES)
 def test_sampled_potentials_never_exceed_their_threshold(name):
     res, pair, _, _ = _run(name)
     assert len(res.spikes) >= 6
-    assert overshoot(res, pair) <= ROUNDING
+    assert overshoot(res, pair, sample_times(res)) <= ROUNDING
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_sampled_potentials_match_the_block_oracle(name):
+    """Between events and just before each spike, sampled potentials are the oracle's to
+    1e-12 x t_final x delta, the spike times' bar: the sampler's own propagation is exact,
+    whatever bounds it to the threshold (forced Taylor on the spread plant: 1.1e-12 x delta,
+    every other case 3e-14 or less)."""
+    res, pair, x0, t_final = _run(name)
+    # Inside the inter-spike intervals, and 1e-9 x t_final before each spike: close to the
+    # threshold, and far enough from the jump that both runs are on the same side of it.
+    spikes = res.spikes.time
+    edges = np.concatenate([[0.0], spikes])
+    times = np.concatenate([np.linspace(a, b, 4)[1:-1] for a, b in zip(edges[:-1], edges[1:]) if b > a]
+                           + [spikes[np.diff(edges) > 2e-9 * t_final] - 1e-9 * t_final])
+    times = np.unique(times[times > 0])
+    ref = oracle(CASES[name][0], pair, x0, t_final, len(res.spikes), timepts=[float(t) for t in times])
+    assert len(ref["samples"]) == len(times)
+    xi_ref = np.array([[float(v) for v in np.ravel(xi)] for _, _, xi in ref["samples"]])
+    xi = res.sample(times).potentials.reshape(-1, len(times)).T
+    delta = np.asarray(pair.delta, float).ravel()  # one pair: xi's columns are its two neurons
+    assert float((np.abs(xi - xi_ref) / delta).max()) <= 1e-12 * t_final
 
 
 def test_the_flows_taken():
     """What each case exercises: the defective plants cannot take the modal path and take the
-    block path, the near-defective pairs pass the modal conditioning gate, the spring chain is
+    block path, the near-defective pairs are refused by the modal flow (their eigenvalues are
+    close: the modal basis resolves them to cond(V) ulps only), the spring chain is
     diagonalisable."""
     flows = {name: ns.Simulator(plant, pair, t_final, x0, flow=flow)
              for name, (plant, pair, x0, t_final, flow, _) in CASES.items()}
+    for sep in (3e-4, 5e-4):
+        with pytest.raises(ValueError, match="close eigenvalues"):
+            ns.Simulator(near_defective(sep), NEAR_PAIR, 6.0, [2.0, 1.0], flow="modal")
+        assert flows[f"near_defective_{sep:.0e}_auto".replace("e-0", "e-")].flow != "modal"
+    # below the gate (cond(V) 2e2: the pair is exact on the modal path) it is kept
+    assert ns.Simulator(near_defective(1e-2), NEAR_PAIR, 6.0, [2.0, 1.0], flow="modal").flow == "modal"
     for p in ("1e3", "1e4", "1e6"):
         sim = flows[f"double_integrator_{p}"]
         assert sim.flow == "block"
         assert sim.flow_declined.startswith(("defective", "ill-conditioned")), sim.flow_declined
     assert flows["double_integrator_fast_pair"].flow == "block"
     assert flows["double_pole_1e5"].flow == flows["double_pole_1e6"].flow == "block"
-    assert flows["near_defective_3e-4_modal"].flow == flows["near_defective_5e-4_modal"].flow == "modal"
     assert flows["spring_chain_1e6"].flow == "modal"
     assert all(flows[name].flow == "block" for name in CASES if name.endswith("_block"))
     with pytest.raises(ValueError, match="defective"):

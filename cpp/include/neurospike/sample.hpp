@@ -16,7 +16,7 @@ using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 
 struct Samples {
   RowMatrix states;         // (T, n)
-  RowMatrix potentials;     // (T, 2K), pair-major
+  RowMatrix potentials;     // (T, 2K), pair-major; never above their thresholds
   RowMatrix outputs;        // (T, p) measured: C x + w
   RowMatrix true_outputs;   // (T, p) C x
 };
