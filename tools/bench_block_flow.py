@@ -28,40 +28,8 @@ import neurospike as ns
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import plants  # noqa: E402
 
-PAIR = ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.005)
-
-
-def double_integrator(pole: float):
-    A = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -pole]]
-    return ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 1.0, 0.0]]), [PAIR], [1.0, 0.0, 0.0], 1.0
-
-
-def double_pole(pole: float):
-    A = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, -pole, pole], [0.0, 0.0, 0.0, -pole]]
-    return ns.Plant(A, [[0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0]]), [PAIR], [1.0, 0.0, 0.0, 0.0], 1.0
-
-
-def near_defective(pole: float):
-    A = [[-1.0, 1.0, 0.3], [0.0, -1.0 - 3e-4, 1.0], [0.0, 0.0, -pole]]
-    return (ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 0.0, 0.0]]), [ns.NeuronPair(alpha=0.2, mu=0.5, delta=0.04)],
-            [2.0, 1.0, 0.0], 6.0)
-
-
-def spring_chain(pole: float):
-    A = [[0.0, 1.0, 0.0, 0.0, 0.0], [-2.0, 0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0, 0.0],
-         [1.0, 0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, -pole]]
-    return (ns.Plant(A, [[0.0], [0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0, 0.0]]), [PAIR],
-            [1.0, 0.0, 0.5, 0.0, 0.0], 2.0)
-
-
 CASES = {
-    "double integrator, pole -1e3": lambda: double_integrator(1e3),
-    "double integrator, pole -1e4": lambda: double_integrator(1e4),
-    "double integrator, pole -1e6": lambda: double_integrator(1e6),
-    "double integrator, double pole -1e5": lambda: double_pole(1e5),
-    "double integrator, double pole -1e6": lambda: double_pole(1e6),
-    "near-defective pair, pole -1e4": lambda: near_defective(1e4),
-    "spring chain, pole -1e6": lambda: spring_chain(1e6),
+    **plants.STRUCTURED,
     "stiff_1e6 (gallery)": plants.GALLERY["stiff_1e6"],
     "vehicle platoon": plants.PUBLISHED["vehicle_platoon"],
     "spacecraft rendezvous": plants.PUBLISHED["spacecraft_rendezvous"],

@@ -2,13 +2,15 @@
 """How neurospike's cost grows with the state dimension and with stiffness.
 
 For the plants of ``tools/plants.py`` (the gallery, random stable plants of dimension
-n = 2 .. 256, random stiff plants with eigenvalue spreads 1e2 .. 1e6, and the published
-benchmark plants), prints the wall time
+n = 2 .. 256, random stiff plants with eigenvalue spreads 1e2 .. 1e6, the published
+benchmark plants, and the structured plants: Jordan blocks, a near-defective pair), prints the wall time
 per spike of ``ns.simulate`` and of the scipy method a user would pick -- ``solve_ivp`` with
 terminal events for every threshold and output sign switch (the peer loop of
 ``tools/peers/scipy_ivp.py``), DOP853 for non-stiff plants and Radau for stiff ones, both at
 rtol 1e-10 -- in one run, side by side. Where the mpmath reference (``tests/python/reference.py``)
 can afford it (its grid step is 1/(4 ||M||)), the first spikes of both are compared with it.
+A second table gives the one-off set-up of random plants of n = 32 .. 1000 against
+``numpy.linalg.eig`` of the same matrix, measured interleaved.
 
 ``python tools/bench_scale.py`` (about 3 minutes on 2 cores), ``--quick`` (a smoke run for the
 tests, well under a minute), ``--no-peers`` (neurospike alone: for comparing two builds of the
@@ -25,9 +27,14 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# One BLAS thread for numpy and for the engine's LAPACK alike: on a loaded 2-core machine
+# threaded BLAS measures contention (numpy.linalg.eig at n = 128 took 210 ms threaded and
+# 17 ms on one thread in one run), and the set-up is compared with numpy's eig side by side.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import neurospike as ns
+import numpy as np  # noqa: E402
+
+import neurospike as ns  # noqa: E402
 
 TOOLS = Path(__file__).resolve().parent
 sys.path.insert(0, str(TOOLS))  # the peers package and the plant gallery beside this driver
@@ -142,7 +149,38 @@ def rows_to_run(quick: bool) -> list:
     rows += [(f"random n={n}", (lambda n=n: plants.random_stable(n))) for n in (2, 4, 8, 16, 32, 64, 128, 256)]
     rows += [(f"stiff {s:.0e}", (lambda s=s: plants.stiff(s))) for s in (1e2, 1e3, 1e4, 1e5, 1e6)]
     rows += list(plants.PUBLISHED.items())  # the published benchmark plants
+    rows += list(plants.STRUCTURED.items())  # Jordan blocks and a near-defective pair
     return rows
+
+
+def setup_cost(sizes, repeats: int) -> list:
+    """The one-off set-up of a plant (the first ``ns.simulate`` of a new ``ns.Plant``, to a
+    horizon of no spike: the decomposition, the flow, the call) against ``numpy.linalg.eig``
+    of its A, interleaved so that load falls on both alike: medians in seconds."""
+    rows = []
+    for n in sizes:
+        plant, pairs, x0, _ = plants.random_stable(n)
+        A, B, C = plant.A, plant.B, plant.C
+        eig, first = [], []
+        for _ in range(repeats if n <= 256 else max(3, repeats // 3)):
+            t0 = time.perf_counter()
+            np.linalg.eig(A)
+            eig.append(time.perf_counter() - t0)
+            fresh = ns.Plant(A.copy(), B, C)
+            t0 = time.perf_counter()
+            res = ns.simulate(fresh, pairs, 1e-9, x0)
+            first.append(time.perf_counter() - t0)
+        rows.append({"n": n, "eig": statistics.median(eig), "setup": statistics.median(first), "flow": res.flow})
+        print(f"  set-up n={n}: {_fmt_time(rows[-1]['setup'])}", file=sys.stderr, flush=True)
+    return rows
+
+
+def setup_table(rows: list) -> str:
+    lines = ["| n | flow | numpy.linalg.eig | first ns.simulate (set-up) | ratio |", "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['n']} | {r['flow']} | {_fmt_time(r['eig'])} | {_fmt_time(r['setup'])} | "
+                     f"{r['setup'] / r['eig']:.2f}x |")
+    return "\n".join(lines)
 
 
 def _fmt_time(s: float | None) -> str:
@@ -191,8 +229,11 @@ def main(argv: list | None = None) -> int:
         if r.get("ns_err", 0.0) > 1e-12:
             ok = False
         print(f"  {key}: {_fmt_time(r['ns'])}/spike", file=sys.stderr, flush=True)
+    setup = setup_cost((32, 64) if args.quick else (32, 64, 128, 256, 1000), 3 if args.quick else 9)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",)
     print(table(rows))
+    print()
+    print(setup_table(setup))
     print(f"\nrtol {RTOL:g}; errors: max |t - t_ref| over the first {REFERENCE_SPIKES} spikes against the "
           f"mpmath references (the grid oracle where affordable, else the modal one up to n = "
           f"{MODAL_REFERENCE_MAX_STATES}); load average {' '.join(f'{v:.2f}' for v in load)}; {time.perf_counter() - t0:.0f} s")

@@ -392,3 +392,53 @@ PUBLISHED = {
     "building": building,
     "space_station": space_station,
 }
+
+
+# --------------------------------------------------------------------------- structured plants
+#
+# Plants outside the well-conditioned diagonalisable class, the block flow's home: Jordan blocks
+# (the double integrator behind an actuator pole, or behind a double pole: a fast Jordan block),
+# a near-defective pair (-1, -1 - 3e-4, cond(V) ~ 7e3) behind a fast pole, and for comparison
+# the diagonalisable spring chain behind the same kind of actuator.
+
+STRUCTURED_PAIR = ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.005)
+
+
+def double_integrator(pole: float):
+    """Position, velocity, actuator state: a Jordan block at 0 behind an actuator pole at -pole
+    (unit DC gain); the output mixes position and velocity (a PD-like loop)."""
+    A = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -pole]]
+    return ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 1.0, 0.0]]), [STRUCTURED_PAIR], [1.0, 0.0, 0.0], 1.0
+
+
+def double_pole(pole: float):
+    """The double integrator behind a double actuator pole at -pole: a fast Jordan block."""
+    A = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, -pole, pole], [0.0, 0.0, 0.0, -pole]]
+    return (ns.Plant(A, [[0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0]]), [STRUCTURED_PAIR],
+            [1.0, 0.0, 0.0, 0.0], 1.0)
+
+
+def near_defective(pole: float):
+    """Eigenvalues -1 and -1 - 3e-4 (cond(V) ~ 7e3) behind an actuator pole at -pole."""
+    A = [[-1.0, 1.0, 0.3], [0.0, -1.0 - 3e-4, 1.0], [0.0, 0.0, -pole]]
+    return (ns.Plant(A, [[0.0], [0.0], [pole]], [[1.0, 0.0, 0.0]]), [ns.NeuronPair(alpha=0.2, mu=0.5, delta=0.04)],
+            [2.0, 1.0, 0.0], 6.0)
+
+
+def spring_chain_actuated(pole: float):
+    """Two unit masses, unit springs (wall-m1-m2), force on m1 through an actuator pole."""
+    A = [[0.0, 1.0, 0.0, 0.0, 0.0], [-2.0, 0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0, 0.0],
+         [1.0, 0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, -pole]]
+    return (ns.Plant(A, [[0.0], [0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0, 0.0]]), [STRUCTURED_PAIR],
+            [1.0, 0.0, 0.5, 0.0, 0.0], 2.0)
+
+
+STRUCTURED = {
+    "double integrator, pole -1e3": lambda: double_integrator(1e3),
+    "double integrator, pole -1e4": lambda: double_integrator(1e4),
+    "double integrator, pole -1e6": lambda: double_integrator(1e6),
+    "double integrator, double pole -1e5": lambda: double_pole(1e5),
+    "double integrator, double pole -1e6": lambda: double_pole(1e6),
+    "near-defective pair, pole -1e4": lambda: near_defective(1e4),
+    "spring chain, pole -1e6": lambda: spring_chain_actuated(1e6),
+}
