@@ -38,6 +38,7 @@ def _load(name: str, path: Path):
 
 def load_reference() -> Callable:
     """``reference_spikes`` of the grid oracle (any plant; its step is 1/(4 ||M||))."""
+    _load("reference_events", EVENTS_PATH)  # it shares the event rules too
     return _load("neurospike_reference", REFERENCE_PATH).reference_spikes
 
 
