@@ -15,6 +15,8 @@ void zgemm_(const char* ta, const char* tb, const int* m, const int* n, const in
             const std::complex<double>* beta, std::complex<double>* c, const int* ldc, std::size_t, std::size_t);
 void zgesv_(const int* n, const int* nrhs, std::complex<double>* a, const int* lda, int* ipiv,
             std::complex<double>* b, const int* ldb, int* info);
+void dgetrf_(const int* m, const int* n, double* a, const int* lda, int* ipiv, int* info);
+void dgetri_(const int* n, double* a, const int* lda, const int* ipiv, double* work, const int* lwork, int* info);
 void dgees_(const char* jobvs, const char* sort, int (*select)(const double*, const double*), const int* n,
             double* a, const int* lda, int* sdim, double* wr, double* wi, double* vs, const int* ldvs,
             double* work, const int* lwork, int* bwork, int* info, std::size_t, std::size_t);

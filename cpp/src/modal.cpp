@@ -259,15 +259,42 @@ bool modal_decomposition(const Eigen::MatrixXd& A, ModalBasis& out, Refusal* why
 
   // The decomposition must describe A to rounding: a defective A gives nearly parallel
   // eigenvectors, caught by the condition number below, and a failed iteration a residual.
-  const Eigen::MatrixXd R = As * W - W * D;
+  // (LAPACK's products and inverse, like the eigensolver: Eigen's full-pivoting LU and
+  // products were a tenth of the set-up at n = 256.)
+  const int ni = static_cast<int>(n);
+  Eigen::MatrixXd R(n, n);
+  {
+    const double one = 1.0, zero = 0.0;
+    dgemm_("N", "N", &ni, &ni, &ni, &one, As.data(), &ni, W.data(), &ni, &zero, R.data(), &ni, 1, 1);
+    for (const Mode& m : modes) {  // W D, D block diagonal: column by column
+      if (m.pair) {
+        const Eigen::VectorXd a = W.col(m.col), b = W.col(m.col + 1);
+        R.col(m.col) -= D(m.col, m.col) * a + D(m.col + 1, m.col) * b;
+        R.col(m.col + 1) -= D(m.col, m.col + 1) * a + D(m.col + 1, m.col + 1) * b;
+      } else {
+        R.col(m.col) -= D(m.col, m.col) * W.col(m.col);
+      }
+    }
+  }
   const double normA = norm1(As);
   if (!(norm1(R) <= 64.0 * static_cast<double>(n) * kEps * std::max(normA, 1e-300) * norm1(W)))
     return failed("the eigenpairs do not reproduce A to rounding (residual check)");
-  const Eigen::FullPivLU<Eigen::MatrixXd> lu(W);
-  if (!lu.isInvertible())
-    return refuse(RefusalReason::Defective,
-                  "the eigenvectors are linearly dependent (A has a Jordan block: not diagonalisable)");
-  const Eigen::MatrixXd Winv = lu.inverse();
+  Eigen::MatrixXd Winv = W;
+  {
+    std::vector<int> pivots(static_cast<std::size_t>(n));
+    int info = 0;
+    dgetrf_(&ni, &ni, Winv.data(), &ni, pivots.data(), &info);
+    if (info != 0)
+      return refuse(RefusalReason::Defective,
+                    "the eigenvectors are linearly dependent (A has a Jordan block: not diagonalisable)");
+    int lwork = -1;
+    double query = 0.0;
+    dgetri_(&ni, Winv.data(), &ni, pivots.data(), &query, &lwork, &info);
+    lwork = std::max(static_cast<int>(query), 1);
+    std::vector<double> work(static_cast<std::size_t>(lwork));
+    dgetri_(&ni, Winv.data(), &ni, pivots.data(), work.data(), &lwork, &info);
+    if (info != 0) return failed("the eigenvector basis could not be inverted (dgetri)");
+  }
   const double cond = norm1(W) * norm1(Winv);
   if (!(cond <= kMaxModalCondition)) {
     // Far beyond the gate the eigenvectors are parallel to rounding: a Jordan block.
