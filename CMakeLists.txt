@@ -30,6 +30,7 @@ set(NEUROSPIKE_SOURCES
   cpp/src/system.cpp
   cpp/src/balance.cpp
   cpp/src/roots.cpp
+  cpp/src/flow_split.cpp
   cpp/src/flow_modal.cpp
   cpp/src/flow_block.cpp
   cpp/src/flow_block_setup.cpp

@@ -104,46 +104,26 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
     out_count_[wi] = count;
     out_bound_[wi] = bound;
     out_fold_[wi] = fold + cluster_out_[wi];
-    const double full = y0 + fast0;
-    if (std::abs(full) > kSignificance * total) {
-      sign_[wi] = full > 0 ? 1 : -1;
-      zero_order_[wi] = 0;
-    } else {
-      sign_[wi] = 0;
-      zero_order_[wi] = -1;
-      // A zero at the start is divided out of a polynomial, which the exponentials are not:
-      // a step short enough to carry every block in the series.
-      // (Just below 1 / max_norm_: h max_norm_ must not round above 1 on the shorter step.)
-      if (count > 0) shorter_ = std::min(shorter_, std::nextafter(1.0 / max_norm_, 0.0));
-    }
+    // At a zero: a step short enough to carry every block in the series (just below
+    // 1 / max_norm_: h max_norm_ must not round above 1 on the shorter step).
+    start_sign(wi, y0 + fast0, total, count, std::nextafter(1.0 / max_norm_, 0.0));
   }
   if (shorter_ < h) return;
   const int min_order = signals_ ? 3 : 1;  // the forcing reaches order 2
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
-    blocks_order(m);
+    series_order(m);
     const double size = G_.col(m).cwiseAbs().maxCoeff();
     peak = std::max(peak, size);
     if (m >= min_order && size <= kNegligible * peak) break;
   }
   order_x_ = std::min(m, kMaxOrder);
-  for (Eigen::Index w = 0; w < nw_; ++w) {
-    const std::size_t wi = static_cast<std::size_t>(w);
-    if (zero_order_[wi] == 0) continue;
-    for (int q = 1; q <= order_x_; ++q) {
-      const double c = Y_(q, w);
-      if (std::abs(c) > kSignificance * Ymag_(q, w)) {
-        sign_[wi] = c > 0 ? 1 : -1;
-        zero_order_[wi] = q;
-        break;
-      }
-    }
-  }
+  signs_from_series();
 }
 
 bool BlockFlow::fold_clusters(double h) {
   std::fill(cluster_out_.begin(), cluster_out_.end(), 0.0);
-  std::fill(cluster_pot_.begin(), cluster_pot_.end(), 0.0);
+  std::fill(pot_extra_.begin(), pot_extra_.end(), 0.0);
   bool any = false;
   for (const Part& part : parts_) any = any || (part.cluster && part.norm * h > 1.0);
   if (!any) return true;
@@ -174,13 +154,13 @@ bool BlockFlow::fold_clusters(double h) {
     for (Eigen::Index w = 0; w < nw_; ++w)
       cluster_out_[static_cast<std::size_t>(w)] += Cf_abs_.row(w).segment(part.offset, part.size).sum() * fn;
     for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q)
-      cluster_pot_[static_cast<std::size_t>(q)] +=
+      pot_extra_[static_cast<std::size_t>(q)] +=
           Cf_abs_.row(src_[static_cast<std::size_t>(q)]).segment(part.offset, part.size).sum() * fn / part.decay;
   }
   return !(shorter_ < h);
 }
 
-void BlockFlow::blocks_order(int m) {
+void BlockFlow::series_order(int m) {
   // f_m = (h/m) (A_b f_{m-1} + the forcing: E v0 + E v1 c0 at order 1, E v1 h at order 2),
   // block by block, with U_m = (h/m) (|A_b| U_{m-1} + |forcing|) bounding what is summed.
   const double hm = h_ * (1.0 / m);
@@ -222,70 +202,7 @@ void BlockFlow::blocks_order(int m) {
   }
 }
 
-void BlockFlow::expand_potentials_impl(const std::int8_t* sign) {
-  const std::size_t nm = modes_.size();
-  const Eigen::Index P = 2 * K_pairs_;
-  double* k0 = K_.data() + n_;
-  double peak = 0.0;
-  for (Eigen::Index q = 0; q < P; ++q) {
-    const std::size_t qi = static_cast<std::size_t>(q);
-    const std::int8_t s = sign[src_[qi]];
-    const double d = (q % 2 == 0) ? (s > 0 ? 1.0 : 0.0) : (s < 0 ? -1.0 : 0.0);
-    drive_[qi] = d;
-    int count = 0;
-    double bound = 0.0, fold = 0.0, fast0 = 0.0;
-    if (d != 0.0) {
-      const double scale = delta_[qi] + std::abs(k0[q]);
-      ExpTerm* terms = pot_terms_.data() + qi * nm;
-      for (std::size_t j = 0; j < nm; ++j) {
-        if (!exp_[j]) continue;
-        // xi's fast part Re(D e^{lambda t}); its threshold function delta - xi has -D.
-        const std::complex<double> D = d * Gq_(q, static_cast<Eigen::Index>(j)) * hom_[j];
-        fast0 += D.real();
-        const double a = mag(D);
-        if (a <= kFold * scale) {
-          fold += a;
-        } else {
-          terms[count++] = term(-D, modes_[j].lambda, h_);
-          bound += a;
-        }
-      }
-    }
-    pot_count_[qi] = count;
-    pot_bound_[qi] = bound;
-    pot_fold_[qi] = fold + (d != 0.0 ? cluster_pot_[qi] : 0.0);
-    k0[q] -= fast0;  // the slow part's value at the start
-    peak = std::max(peak, std::abs(k0[q]));
-  }
-  int m = 1;
-  for (; m <= kMaxOrder; ++m) {
-    if (m > order_x_) {
-      blocks_order(m);
-      order_x_ = m;
-    }
-    potentials_order(m);
-    double size = 0.0;
-    const double* cur = coeff(m) + n_;
-    for (Eigen::Index q = 0; q < P; ++q) size = std::max(size, std::abs(cur[q]));
-    peak = std::max(peak, size);
-    if (m >= order_x_ && size <= kNegligible * peak) break;
-  }
-  finish_block(std::min(m, kMaxOrder));
-}
-
-void BlockFlow::potentials_order(int m) {
-  const double hm = h_ * (1.0 / m);
-  const double* prev = coeff(m - 1) + n_;
-  double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_ + n_;
-  for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
-    const std::size_t qi = static_cast<std::size_t>(q);
-    cur[q] = hm * (-mu_[qi] * prev[q] + drive_[qi] * Y_(m - 1, src_[qi]));
-  }
-}
-
-void BlockFlow::finish_block(int p) {
-  order_ = p;
-  adequate_ = true;
+double BlockFlow::output_tails(int p) {
   // Each block's series beyond order p: ||f_{m+1}|| <= h ||A_b||_inf / (m + 1) ||f_m|| once the
   // forcing is done (p >= 2 with signals), so the rest is at most ||f_p|| x / (1 - x) with
   // x = h ||A_b||_inf / (p + 1) <= 1/2 (h ||A_b||_inf <= 1 for every block in the series).
@@ -305,38 +222,7 @@ void BlockFlow::finish_block(int p) {
     yrad_[wi] = t + out_fold_[wi];
     total += yrad_[wi];
   }
-  // Each potential's tail from its recurrence, as in finish_expansion.
-  const double hp = h_ / (p + 1);
-  const double* last = coeff(p) + n_;
-  for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
-    const std::size_t qi = static_cast<std::size_t>(q);
-    const std::size_t src = static_cast<std::size_t>(src_[qi]);
-    const bool driven = drive_[qi] != 0.0;
-    const double drive = driven ? std::abs(Y_(p, static_cast<Eigen::Index>(src))) + ytail_[src] : 0.0;
-    const double lm = hp * mu_[qi];
-    const double t = hp * (mu_[qi] * std::abs(last[q]) + drive) * (1.0 + 2.0 * lm) + pot_fold_[qi];
-    xi_tail_[qi] = t;
-    total += t;
-    if (driven && !(t <= kAdequate * delta_[qi])) adequate_ = false;
-  }
-  xi_tail_uniform_ = false;
-  tail_ = total;  // NaN or inf anywhere reaches it (see finite())
-  if (adequate_) adequate_ = outputs_adequate();
-}
-
-bool BlockFlow::refine_further() {
-  if (!finite()) return true;  // the caller stops on the overflow
-  while (!adequate_) {
-    if (order_ >= kMaxOrder) return false;
-    const int m = order_ + 1;
-    if (m > order_x_) {
-      blocks_order(m);
-      order_x_ = m;
-    }
-    potentials_order(m);
-    finish_block(m);
-  }
-  return true;
+  return total;
 }
 
 void BlockFlow::evaluate(double tau, double* z) const {

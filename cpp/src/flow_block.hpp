@@ -3,8 +3,8 @@
 // flow.cpp).
 #pragma once
 
+#include "flow_split.hpp"
 #include "neurospike/blocks.hpp"
-#include "neurospike/flow.hpp"
 
 #include <complex>
 #include <limits>
@@ -25,7 +25,7 @@ namespace neurospike {
 // below the fold threshold, then folded into their enclosures and moved in closed form (e^{A_b t})
 // by evaluate, so that it costs a few dozen short steps per kick instead of setting the step.
 // Runs in the caller's coordinates (the balancing is inside X), so nothing is scaled.
-class BlockFlow final : public Flow {
+class BlockFlow final : public SplitFlow {
  public:
   // The block flow of `system`, or null with the reason in `why` when the decomposition is
   // ill-conditioned or failed.
@@ -50,8 +50,8 @@ class BlockFlow final : public Flow {
 
  private:
   void set_piece_impl(double t) override;
-  void expand_potentials_impl(const std::int8_t* sign) override;
-  bool refine_further() override;
+  void series_order(int m) override;  // f's coefficient m and the outputs' from it
+  double output_tails(int p) override;
 
   // A block of the decomposition as the flow runs it: rows [offset, offset + size) of f, its
   // matrix (row-major, at mat in mats_), ||A_b||_inf, and the mode carrying it when it is fast.
@@ -85,32 +85,22 @@ class BlockFlow final : public Flow {
   Eigen::MatrixXd Cf_, Cf_abs_;  // watched rows of C X and their magnitudes (nw x n)
   Eigen::MatrixXd XinvB_, XinvE_;
   Eigen::MatrixXcd Cm_;  // nw x modes: the fast modes' share of y_w is Re(Cm(w, j) phi_j)
-  Eigen::MatrixXcd Gq_;  // potentials x modes: Cm(src, j) / (lambda_j + mu_q)
-  double h_ = 0.0;
-  int order_x_ = 0;
-  std::vector<double> delta_, drive_;
   // The step's series of f (n x (kMaxOrder + 1), zero on the rows of this step's exponential
   // modes), and componentwise bounds of the magnitudes summed into each coefficient.
   Eigen::MatrixXd G_, U_;
   Eigen::VectorXd f0_, f_end_;       // f at the start of the step, and where advance ended it
   mutable Eigen::VectorXd f_eval_;   // f where evaluate was last called
   mutable std::vector<std::complex<double>> phi_eval_;
-  std::vector<char> exp_;            // per mode: carried by its exponential on this step
-  std::vector<char> exp_part_;       // per part: the same, for its block
+  std::vector<char> exp_part_;       // per part: carried in closed form on this step
   // Signals: E v0, E v1 in block coordinates on the current piece, and per fast mode at the
   // step's start: beta = b0 + b1 c0, the particular solution P0 + P1 t of an exponential mode
   // and its free part hom = phi - P0 (phi without signals).
   Eigen::VectorXd e0_, e1_, v0_, v1_;
-  bool forced_ = false;
   double c0_ = 0.0;
-  std::vector<std::complex<double>> hom_, P0_, P1_;
-  std::vector<double> sig1_, sig1mag_, out_fold_, pot_fold_, ytail_;
-  std::vector<double> cluster_out_, cluster_pot_;  // the folded fast clusters' bounds, per function
+  std::vector<std::complex<double>> P0_, P1_;
+  // The folded fast clusters' bounds per output (the potentials' are pot_extra_).
+  std::vector<double> cluster_out_;
   bool fold_clusters(double h);  // decides this step's folds; false: the step must be shorter
-  Eigen::MatrixXd Ymag_;  // (kMaxOrder + 1) x nw: magnitudes summed into each output coefficient
-  void blocks_order(int m);  // f's coefficient m and the outputs' from it
-  void potentials_order(int m);
-  void finish_block(int p);
 };
 
 }  // namespace neurospike

@@ -101,7 +101,7 @@ std::unique_ptr<Flow> BlockFlow::make(const System& system, Refusal& why) {
   return flow;
 }
 
-BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : Flow(system, FlowMethod::Block) {
+BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitFlow(system, FlowMethod::Block) {
   double mu_max = 0.0;
   for (double m : mu_) mu_max = std::max(mu_max, m);
   const std::vector<Block>& blocks = d.blocks;
@@ -190,9 +190,8 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : Flow(s
   max_step_ = slow > 0.0 ? 1.0 / slow : std::numeric_limits<double>::infinity();
 
   const std::size_t nm = modes_.size();
-  for (Eigen::Index k = 0; k < K_pairs_; ++k)
-    for (int l = 0; l < 2; ++l) delta_.push_back(sys_->pairs[static_cast<std::size_t>(k)].delta[l]);
-  drive_.assign(static_cast<std::size_t>(2 * K_pairs_), 0.0);
+  init_split(nm);
+  for (const FastMode& md : modes_) lam_.push_back(md.lambda);
   Eigen::MatrixXd Cw(nw_, n_);
   for (Eigen::Index w = 0; w < nw_; ++w) Cw.row(w) = sys_->C.row(watched_[static_cast<std::size_t>(w)]);
   Cf_ = Cw * X_;
@@ -211,7 +210,6 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : Flow(s
       Gq_(q, static_cast<Eigen::Index>(j)) = Cm_(src_[static_cast<std::size_t>(q)], static_cast<Eigen::Index>(j)) /
                                              (modes_[j].lambda + mu_[static_cast<std::size_t>(q)]);
   XinvB_ = Xinv_ * sys_->B;
-  forced_ = signals_ && !sys_->disturbance.empty();
   if (forced_) XinvE_ = Xinv_ * sys_->E;
   e0_ = Eigen::VectorXd::Zero(n_);
   e1_ = Eigen::VectorXd::Zero(n_);
@@ -223,20 +221,10 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : Flow(s
   f_end_.setZero(n_);
   f_eval_.setZero(n_);
   phi_eval_.assign(nm, 0.0);
-  exp_.assign(nm, 0);
   exp_part_.assign(parts_.size(), 0);
-  hom_.assign(nm, 0.0);
   P0_.assign(nm, 0.0);
   P1_.assign(nm, 0.0);
-  reserve_terms(nm);
-  sig1_.assign(static_cast<std::size_t>(nw_), 0.0);
-  sig1mag_.assign(static_cast<std::size_t>(nw_), 0.0);
-  out_fold_.assign(static_cast<std::size_t>(nw_), 0.0);
-  ytail_.assign(static_cast<std::size_t>(nw_), 0.0);
-  pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
   cluster_out_.assign(static_cast<std::size_t>(nw_), 0.0);
-  cluster_pot_.assign(static_cast<std::size_t>(P), 0.0);
-  Ymag_.setZero(kMaxOrder + 1, nw_);
   set_piece(0.0);
 }
 

@@ -36,15 +36,13 @@ bool ModalFlow::has_fast_modes() const {
 }
 
 ModalFlow::ModalFlow(const System& system, std::shared_ptr<const ModalBasis> basis)
-    : Flow(system, FlowMethod::Modal), mb_(std::move(basis)) {
+    : SplitFlow(system, FlowMethod::Modal), mb_(std::move(basis)) {
   double mu_max = 0.0;
   for (double m : mu_) mu_max = std::max(mu_max, m);
   const double slow_rate = fast_modes(mb_->modes, mu_max, fast_);
   max_step_ = slow_rate > 0.0 ? 1.0 / slow_rate : std::numeric_limits<double>::infinity();
   nm_ = static_cast<Eigen::Index>(mb_->modes.size());
-  for (Eigen::Index k = 0; k < K_pairs_; ++k)
-    for (int l = 0; l < 2; ++l) delta_.push_back(sys_->pairs[static_cast<std::size_t>(k)].delta[l]);
-  drive_.assign(static_cast<std::size_t>(2 * K_pairs_), 0.0);
+  init_split(mb_->modes.size());
   v0_ = Eigen::VectorXd::Zero(system.disturbance.channels());
   v1_ = Eigen::VectorXd::Zero(system.disturbance.channels());
   const std::size_t nm = static_cast<std::size_t>(nm_);
@@ -98,21 +96,11 @@ ModalFlow::ModalFlow(const System& system, std::shared_ptr<const ModalBasis> bas
   ui_.setZero(nm_, nw_);
   ua_.setZero(nm_, nw_);
   f_eval_.setZero(n_);
-  exp_.assign(nm, 0);
-  reserve_terms(nm);
-  out_fold_.assign(static_cast<std::size_t>(nw_), 0.0);
-  ytail_.assign(static_cast<std::size_t>(nw_), 0.0);
-  pot_fold_.assign(static_cast<std::size_t>(P), 0.0);
-  Ymag_.setZero(kMaxOrder + 1, nw_);
-  forced_ = signals_ && !sys_->disturbance.empty();
   b0_.assign(nm, 0.0);
   b1_.assign(nm, 0.0);
   beta_.assign(nm, 0.0);
   P0_.assign(nm, 0.0);
   P1_.assign(nm, 0.0);
-  hom_.assign(nm, 0.0);
-  sig1_.assign(static_cast<std::size_t>(nw_), 0.0);
-  sig1mag_.assign(static_cast<std::size_t>(nw_), 0.0);
   qr_.setZero(nm_);
   qi_.setZero(nm_);
   qa_.setZero(nm_);
@@ -267,44 +255,24 @@ void ModalFlow::expand_outputs(const double* z, double h, bool continued) {
     out_count_[wi] = count;
     out_bound_[wi] = bound;
     out_fold_[wi] = fold;
-    const double full = y0 + fast0;
-    if (std::abs(full) > kSignificance * total) {
-      sign_[wi] = full > 0 ? 1 : -1;
-      zero_order_[wi] = 0;
-    } else {
-      sign_[wi] = 0;
-      zero_order_[wi] = -1;
-      // At a zero the search divides the zero out of a polynomial, which the fast modes'
-      // exponentials are not: a step short enough to carry every mode in the series.
-      if (count > 0) shorter_ = std::min(shorter_, 1.0 / max_rate_);
-    }
+    // At a zero: a step short enough to carry every mode in the series.
+    start_sign(wi, y0 + fast0, total, count, 1.0 / max_rate_);
   }
   if (shorter_ < h) return;
   const int min_order = signals_ ? 3 : 1;  // the forcing reaches order 2
   int m = 1;
   for (; m <= kMaxOrder; ++m) {
-    modal_order(m);
+    series_order(m);
     double size = 0.0;
     for (Eigen::Index w = 0; w < nw_; ++w) size = std::max(size, Ymag_(m, w));
     peak = std::max(peak, size);
     if (m >= min_order && size <= kNegligible * peak) break;
   }
   order_x_ = std::min(m, kMaxOrder);
-  for (Eigen::Index w = 0; w < nw_; ++w) {
-    const std::size_t wi = static_cast<std::size_t>(w);
-    if (zero_order_[wi] == 0) continue;
-    for (int q = 1; q <= order_x_; ++q) {
-      const double c = Y_(q, w);
-      if (std::abs(c) > kSignificance * Ymag_(q, w)) {
-        sign_[wi] = c > 0 ? 1 : -1;
-        zero_order_[wi] = q;
-        break;
-      }
-    }
-  }
+  signs_from_series();
 }
 
-void ModalFlow::modal_order(int m) {
+void ModalFlow::series_order(int m) {
   // (lambda h)^m / m! from order m - 1, all modes at once (the exponential modes' zeros stay
   // zero); then each output's coefficient and the magnitudes summed into it.
   const double hm = h_ * (1.0 / m);
@@ -351,72 +319,7 @@ void ModalFlow::modal_order(int m) {
   qa_ = p1a;
 }
 
-void ModalFlow::expand_potentials_impl(const std::int8_t* sign) {
-  const std::size_t nm = static_cast<std::size_t>(nm_);
-  const Eigen::Index P = 2 * K_pairs_;
-  double* k0 = K_.data() + n_;
-  double peak = 0.0;
-  for (Eigen::Index q = 0; q < P; ++q) {
-    const std::size_t qi = static_cast<std::size_t>(q);
-    const std::int8_t s = sign[src_[qi]];
-    const double d = (q % 2 == 0) ? (s > 0 ? 1.0 : 0.0) : (s < 0 ? -1.0 : 0.0);
-    drive_[qi] = d;
-    int count = 0;
-    double bound = 0.0, fold = 0.0, fast0 = 0.0;
-    if (d != 0.0) {
-      const double scale = delta_[qi] + std::abs(k0[q]);
-      ExpTerm* terms = pot_terms_.data() + qi * nm;
-      for (std::size_t j = 0; j < nm; ++j) {
-        if (!exp_[j]) continue;
-        // xi's fast part Re(D e^{lambda t}); its threshold function delta - xi has -D.
-        const std::complex<double> D = d * Gq_(q, static_cast<Eigen::Index>(j)) * hom_[j];
-        fast0 += D.real();
-        const double a = mag(D);
-        if (a <= kFold * scale) {
-          fold += a;
-        } else {
-          terms[count++] = term(-D, lam_[j], h_);
-          bound += a;
-        }
-      }
-    }
-    pot_count_[qi] = count;
-    pot_bound_[qi] = bound;
-    pot_fold_[qi] = fold;
-    k0[q] -= fast0;  // the slow part's value at the start
-    peak = std::max(peak, std::abs(k0[q]));
-  }
-  int m = 1;
-  for (; m <= kMaxOrder; ++m) {
-    if (m > order_x_) {
-      modal_order(m);
-      order_x_ = m;
-    }
-    potentials_order(m);
-    double size = 0.0;
-    const double* cur = coeff(m) + n_;
-    for (Eigen::Index q = 0; q < P; ++q) size = std::max(size, std::abs(cur[q]));
-    peak = std::max(peak, size);
-    if (m >= order_x_ && size <= kNegligible * peak) break;
-  }
-  finish_modal(std::min(m, kMaxOrder));
-}
-
-void ModalFlow::potentials_order(int m) {
-  const double hm = h_ * (1.0 / m);
-  const double* prev = coeff(m - 1) + n_;
-  double* cur = K_.data() + static_cast<Eigen::Index>(m) * dim_ + n_;
-  const double* Y = Y_.data();
-  for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
-    const std::size_t qi = static_cast<std::size_t>(q);
-    const double y = Y[static_cast<std::size_t>(src_[qi]) * (kMaxOrder + 1) + static_cast<std::size_t>(m - 1)];
-    cur[q] = hm * (-mu_[qi] * prev[q] + drive_[qi] * y);
-  }
-}
-
-void ModalFlow::finish_modal(int p) {
-  order_ = p;
-  adequate_ = true;
+double ModalFlow::output_tails(int p) {
   const std::size_t nm = static_cast<std::size_t>(nm_);
   // The series of a mode beyond order p: sum_{m>p} rho^m / m! <= rho^p / p! x / (1 - x) with
   // x = rho / (p + 1) <= 1/2 (rho = |lambda| h <= 1 for every mode in the series).
@@ -440,36 +343,7 @@ void ModalFlow::finish_modal(int p) {
     yrad_[wi] = t + out_fold_[wi];
     total += yrad_[wi];
   }
-  // Each potential's tail from its recurrence, as in finish_expansion.
-  const double hp = h_ / (p + 1);
-  const double* last = coeff(p) + n_;
-  for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q) {
-    const std::size_t qi = static_cast<std::size_t>(q);
-    const std::size_t src = static_cast<std::size_t>(src_[qi]);
-    const bool driven = drive_[qi] != 0.0;
-    const double drive = driven ? std::abs(Y_(p, static_cast<Eigen::Index>(src))) + ytail_[src] : 0.0;
-    const double lm = hp * mu_[qi];
-    const double t = hp * (mu_[qi] * std::abs(last[q]) + drive) * (1.0 + 2.0 * lm) + pot_fold_[qi];
-    xi_tail_[qi] = t;
-    total += t;
-    if (driven && !(t <= kAdequate * delta_[qi])) adequate_ = false;
-  }
-  xi_tail_uniform_ = false;
-  tail_ = total;  // NaN or inf anywhere reaches it (see finite())
-  if (adequate_) adequate_ = outputs_adequate();
-}
-
-bool ModalFlow::refine_further() {
-  if (!finite()) return true;  // the caller stops on the overflow
-  while (!adequate_) {
-    if (order_ >= kMaxOrder) return false;
-    const int m = order_ + 1;
-    modal_order(m);
-    order_x_ = m;
-    potentials_order(m);
-    finish_modal(m);
-  }
-  return true;
+  return total;
 }
 
 namespace {

@@ -2,7 +2,7 @@
 // (flow_modal.cpp and the METHODS table in flow.cpp).
 #pragma once
 
-#include "neurospike/flow.hpp"
+#include "flow_split.hpp"
 #include "neurospike/modal.hpp"
 
 #include <complex>
@@ -16,7 +16,7 @@ namespace neurospike {
 // Taylor series of the modes slower than 1/h plus the fast modes' decaying exponentials, so
 // that the step is set by the slow modes and the leaks alone. Runs in the caller's coordinates
 // (the balancing is inside the basis), so nothing is scaled.
-class ModalFlow final : public Flow {
+class ModalFlow final : public SplitFlow {
  public:
   // The modal flow of `system`, or null with the reason in `why` when its basis would not be
   // exact (defective, ill-conditioned, or a failed decomposition).
@@ -34,21 +34,15 @@ class ModalFlow final : public Flow {
 
  private:
   void set_piece_impl(double t) override;
-  void expand_potentials_impl(const std::int8_t* sign) override;
-  bool refine_further() override;
+  void series_order(int m) override;  // output coefficients of order m from the Taylor modes
+  double output_tails(int p) override;
 
   std::shared_ptr<const ModalBasis> mb_;
   Eigen::Index nm_ = 0;                    // modes
-  std::vector<std::complex<double>> lam_;  // per mode
   std::vector<double> rho1_;               // |lambda| per mode
   std::vector<char> fast_;                 // per mode: fast against this loop's leaks (fast_modes)
   double max_rate_ = 0.0;                  // largest |lambda|
-  double h_ = 0.0;
-  int order_x_ = 0;
-  // Per potential (pair-major): threshold and drive under the current pattern.
-  std::vector<double> delta_, drive_;
   Eigen::MatrixXcd Cm_;  // nw x modes: y_w = Re sum_j Cm(w, j) phi_j
-  Eigen::MatrixXcd Gq_;  // potentials x modes: Cm(src, j) / (lambda_j + mu_q), fast modes
   std::vector<std::complex<double>> phi_;  // modes at the start of the step
   // By components, for vectorised loops over the modes: lambda, (lambda h)^m / m! (zero for the
   // step's exponential modes), its magnitude |lambda h|^m / m!, and |lambda|.
@@ -67,20 +61,12 @@ class ModalFlow final : public Flow {
   // them, phi for the others).
   Eigen::MatrixXcd VinvE_;
   Eigen::VectorXd v0_, v1_;
-  std::vector<std::complex<double>> b0_, b1_, beta_, P0_, P1_, hom_;
-  bool forced_ = false;  // a disturbance drives the modes
+  std::vector<std::complex<double>> b0_, b1_, beta_, P0_, P1_;
   // With a disturbance: (lambda h)^{m-2} / (m-2)! (and its magnitude) for the forced series,
   // and each output's shares u1 = Cm beta, u2 = Cm b1 by components with their bounds.
   Eigen::ArrayXd qr_, qi_, qa_;
   Eigen::ArrayXXd u1r_, u1i_, u1a_, u2r_, u2i_, u2a_;
-  std::vector<double> sig1_, sig1mag_;  // per watched output: the signals' order-1 coefficient
   mutable Eigen::VectorXd f_eval_;
-  std::vector<char> exp_;  // per mode: an exponential term on this step (fast, |lambda| h > 1)
-  std::vector<double> out_fold_, pot_fold_, ytail_;
-  Eigen::MatrixXd Ymag_;  // (kMaxOrder + 1) x nw: magnitudes summed into each output coefficient
-  void modal_order(int m);  // output coefficients of order m from the Taylor modes
-  void potentials_order(int m);
-  void finish_modal(int m);
 };
 
 }  // namespace neurospike
