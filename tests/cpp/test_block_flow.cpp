@@ -4,6 +4,8 @@
 #include "neurospike/decompositions.hpp"
 #include "neurospike/simulator.hpp"
 
+#include "flow_test_helpers.hpp"
+
 #include <gtest/gtest.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -15,26 +17,9 @@
 #include <vector>
 
 using namespace neurospike;
+using namespace neurospike::testing;
 
 namespace {
-
-NeuronPair pair(double alpha, double mu, double delta, int output = 0, int input = 0) {
-  NeuronPair p;
-  p.alpha[0] = p.alpha[1] = alpha;
-  p.mu[0] = p.mu[1] = mu;
-  p.delta[0] = p.delta[1] = delta;
-  p.output = output;
-  p.input = input;
-  return p;
-}
-
-Options opts(double t_final, FlowMethod flow, int max_jumps = 1000000) {
-  Options o;
-  o.t_final = t_final;
-  o.flow = flow;
-  o.max_jumps = max_jumps;
-  return o;
-}
 
 // Position, velocity and an actuator state behind the pole -pole: a Jordan block at 0.
 System double_integrator(double pole) {
@@ -102,43 +87,6 @@ System defective_plant(std::mt19937& rng, double mu) {
   for (int i = 0; i < jordan; ++i)
     for (int j = jordan; j < n; ++j) T(i, j) = u(rng) - 0.5;
   return rotated(T, rng, mu);
-}
-
-// Runs s from x0 on the block and Taylor paths to t = 1 (at most 60 spikes) and compares their
-// first 20 spikes (pair, neuron, time to 1e-11); returns how many were compared.
-std::size_t expect_same_first_spikes(const System& s, const Eigen::VectorXd& x0, int trial) {
-  const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(s.npairs(), 2);
-  Simulator a(s, x0, xi0, opts(1.0, FlowMethod::Taylor, 60));
-  Simulator b(s, x0, xi0, opts(1.0, FlowMethod::Block, 60));
-  a.advance_to(1.0);
-  b.advance_to(1.0);
-  EXPECT_TRUE(b.flow().method() == FlowMethod::Block);
-  const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
-  EXPECT_GE(b.spikes().size(), N) << trial;
-  for (std::size_t i = 0; i < std::min(N, b.spikes().size()); ++i) {
-    EXPECT_EQ(a.spikes().pair[i], b.spikes().pair[i]) << trial << " " << i;
-    EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
-    EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
-  }
-  EXPECT_EQ(a.termination(), b.termination()) << trial;
-  EXPECT_EQ(a.spikes().size(), b.spikes().size()) << trial;
-  if (a.termination() == Termination::TFinal) {
-    EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + a.state().cwiseAbs().maxCoeff())) << trial;
-  }
-  return N;
-}
-
-PiecewiseLinear random_signal(std::mt19937& rng, int channels, int pieces, double t_final, double scale) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  PiecewiseLinear p;
-  p.times.resize(pieces + 1);
-  p.values.resize(pieces + 1, channels);
-  for (int k = 0; k <= pieces; ++k) {
-    p.times[k] = t_final * k / pieces;
-    for (int c = 0; c < channels; ++c) p.values(k, c) = scale * u(rng);
-  }
-  p.zero_after = (rng() & 1) != 0;
-  return p;
 }
 
 // The double integrator behind a double actuator pole at -pole: a fast Jordan block.
@@ -252,7 +200,7 @@ TEST(BlockFlow, DefectivePlantsSpikeAsOnTheTaylorPath) {
     const Eigen::Index n = s.nstates();
     Eigen::VectorXd x0(n);
     for (Eigen::Index i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
-    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial, FlowMethod::Block));
   }
   EXPECT_GT(compared, 800);
 }
@@ -276,7 +224,7 @@ TEST(BlockFlow, ForcedDefectivePlantsSpikeAsOnTheTaylorPath) {
     if (kind != 0) s.noise = random_signal(rng, 1, 1 + static_cast<int>(u(rng) * 4), 1.0, 0.05);
     Eigen::VectorXd x0(n);
     for (Eigen::Index i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
-    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial, FlowMethod::Block));
   }
   EXPECT_GT(compared, 500);
 }

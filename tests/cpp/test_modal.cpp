@@ -3,6 +3,8 @@
 #include "neurospike/modal.hpp"
 #include "neurospike/simulator.hpp"
 
+#include "flow_test_helpers.hpp"
+
 #include <gtest/gtest.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -13,18 +15,9 @@
 #include <vector>
 
 using namespace neurospike;
+using namespace neurospike::testing;
 
 namespace {
-
-NeuronPair pair(double alpha, double mu, double delta, int output = 0, int input = 0) {
-  NeuronPair p;
-  p.alpha[0] = p.alpha[1] = alpha;
-  p.mu[0] = p.mu[1] = mu;
-  p.delta[0] = p.delta[1] = delta;
-  p.output = output;
-  p.input = input;
-  return p;
-}
 
 Eigen::MatrixXd orthogonal(int n, std::mt19937& rng) {
   std::normal_distribution<double> g;
@@ -81,13 +74,6 @@ System random_plant(int n, int pairs, unsigned seed) {
   s.C = s.B.transpose();
   for (int k = 0; k < pairs; ++k) s.pairs.push_back(pair(0.2, 0.5, 0.01, k, k));
   return s;
-}
-
-Options opts(double t_final, FlowMethod flow) {
-  Options o;
-  o.t_final = t_final;
-  o.flow = flow;
-  return o;
 }
 
 }  // namespace
@@ -296,46 +282,6 @@ TEST(ModalFlow, ModalIsRefusedWhereItDoesNotApply) {
   EXPECT_TRUE(make_flow(random_plant(32, 1, 5), FlowMethod::Auto)->method() == FlowMethod::Modal);
 }
 
-// Runs s from x0 on both paths to t = 1 (at most 60 spikes) and compares their first 20 spikes
-// (pair, neuron, time to 1e-11); returns how many were compared.
-std::size_t expect_same_first_spikes(const System& s, const Eigen::VectorXd& x0, int trial) {
-  const Eigen::MatrixXd xi0 = Eigen::MatrixXd::Zero(s.npairs(), 2);
-  Options ot = opts(1.0, FlowMethod::Taylor), om = opts(1.0, FlowMethod::Modal);
-  ot.max_jumps = om.max_jumps = 60;
-  Simulator a(s, x0, xi0, ot);
-  Simulator b(s, x0, xi0, om);
-  a.advance_to(1.0);
-  b.advance_to(1.0);
-  EXPECT_TRUE(b.flow().method() == FlowMethod::Modal);
-  const std::size_t N = std::min<std::size_t>(20, a.spikes().size());
-  EXPECT_GE(b.spikes().size(), N) << trial;
-  for (std::size_t i = 0; i < std::min(N, b.spikes().size()); ++i) {
-    EXPECT_EQ(a.spikes().pair[i], b.spikes().pair[i]) << trial << " " << i;
-    EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << trial << " " << i;
-    EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << trial << " " << i;
-  }
-  EXPECT_EQ(a.termination(), b.termination()) << trial;
-  EXPECT_EQ(a.spikes().size(), b.spikes().size()) << trial;
-  if (a.termination() == Termination::TFinal) {
-    EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + a.state().cwiseAbs().maxCoeff())) << trial;
-  }
-  return N;
-}
-
-// A piecewise-linear signal with `pieces` random pieces over [0, t_final] on `channels`.
-PiecewiseLinear random_signal(std::mt19937& rng, int channels, int pieces, double t_final, double scale) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  PiecewiseLinear p;
-  p.times.resize(pieces + 1);
-  p.values.resize(pieces + 1, channels);
-  for (int k = 0; k <= pieces; ++k) {
-    p.times[k] = t_final * k / pieces;
-    for (int c = 0; c < channels; ++c) p.values(k, c) = scale * u(rng);
-  }
-  p.zero_after = (rng() & 1) != 0;
-  return p;
-}
-
 TEST(ModalFlow, StiffPlantsWithSignalsSpikeAsOnTheTaylorPath) {
   // Disturbance (through E = B and a second direction) and measurement noise, piecewise
   // linear: the modes' forced series, the fast modes' particular solutions and the noise in
@@ -359,7 +305,7 @@ TEST(ModalFlow, StiffPlantsWithSignalsSpikeAsOnTheTaylorPath) {
     if (kind != 0) s.noise = random_signal(rng, 1, 1 + static_cast<int>(u(rng) * 4), 1.0, 0.05);
     Eigen::VectorXd x0(n);
     for (int i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
-    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial, FlowMethod::Modal));
   }
   EXPECT_GT(compared, 500);
 }
@@ -384,7 +330,7 @@ TEST(ModalFlow, RandomStiffPlantsSpikeAsOnTheTaylorPath) {
     if (u(rng) < 0.3) s.pairs.push_back(s.pairs[0]);  // a twin pair: simultaneous spikes
     Eigen::VectorXd x0(n);
     for (int i = 0; i < n; ++i) x0[i] = 4.0 * u(rng) - 2.0;
-    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial));
+    compared += static_cast<int>(expect_same_first_spikes(s, x0, trial, FlowMethod::Modal));
   }
   EXPECT_GT(compared, 1500);
 }
