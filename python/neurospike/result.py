@@ -249,7 +249,9 @@ class SimulationResult:
 
         At a jump instant the post-jump values are returned (the hybrid arc's last value at
         that t). Values are computed from the closed-form flow of the segment containing each
-        time, not interpolated.
+        time, not interpolated, on the flow method the run took. A potential is never above
+        its threshold: the run located every crossing, so a sample a rounding error above it
+        (the sampler's propagation is not the event search's) is returned as the threshold.
 
         Raises
         ------
