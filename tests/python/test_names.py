@@ -63,13 +63,74 @@ def test_rerun_series_are_named_after_the_plant(tmp_path):
     path = tmp_path / "named.rrd"
     write_rrd(path, lambda rec: ns.log_to_rerun(res, rec))
     data, static = read_rrd(path)
-    assert static["/x/0"]["SeriesLines:names"] == [["level"]]
-    assert static["/x/1"]["SeriesLines:names"] == [["temperature"]]
-    assert static["/y/1"]["SeriesLines:names"] == [["thermometer"]]
-    assert static["/u/0"]["SeriesPoints:names"] == [["pump spikes"]]
-    assert static["/u/0/stem"]["SeriesLines:names"] == [["pump"]]
+    assert static["/x/level"]["SeriesLines:names"] == [["level"]]
+    assert static["/x/temperature"]["SeriesLines:names"] == [["temperature"]]
+    assert static["/y/thermometer"]["SeriesLines:names"] == [["thermometer"]]
+    assert static["/u/pump"]["SeriesPoints:names"] == [["pump spikes"]]
+    assert static["/u/pump/stem"]["SeriesLines:names"] == [["pump"]]
     texts = [t[0] for t in data["/spikes"]["TextLog:text"]]
     assert len(texts) == len(res.spikes) and all(": pump " in t for t in texts)  # the spike log names the input
+
+
+def _entities(path):
+    import rerun.chunk as rrc
+
+    return {ch.entity_path for ch in rrc.RrdReader(str(path)).store().stream()}
+
+
+def _blueprint_queries(path):
+    import rerun.chunk as rrc
+
+    reader = rrc.RrdReader(str(path))
+    out = []
+    for ch in reader.store(store=reader.blueprints()[0]).stream():
+        rb = ch.to_record_batch()
+        if "ViewContents:query" in rb.schema.names:
+            out += [q for row in rb.column("ViewContents:query").to_pylist() if row for q in row]
+    return out
+
+
+def test_rerun_entity_paths_are_the_plant_names(tmp_path):
+    """A named control.ss is recorded under its names, escaped as Rerun escapes them (a space, a slash
+    and brackets), with the layout's spike panel listing the same paths; the data is all there."""
+    from test_rerun import read_rrd, write_rrd
+
+    sys = ct.ss([[1.0, 0.0], [0.0, -2.0]], [[1.0], [0.5]], [[1.0, 0.0], [0.0, 1.0]], [[0.0], [0.0]],
+                states=["position", "tank level"], inputs=["pump/valve"], outputs=["y[0]", "speed"])
+    res = ns.simulate(sys, PAIR, t_final=5.0, initial_state=[2.0, 1.0])
+    path = tmp_path / "named.rrd"
+    write_rrd(path, lambda rec: ns.log_to_rerun(res, rec))
+    ents = _entities(path)
+    assert {"/x/position", "/x/tank\\ level", "/y/y\\[0\\]", "/y/speed", "/u/pump\\/valve",
+            "/u/pump\\/valve/stem"} <= ents
+    assert not any(e.startswith(("/x/0", "/x/1", "/y/0", "/u/0")) for e in ents)  # no index paths left
+    data, static = read_rrd(path)
+    assert static["/x/tank\\ level"]["SeriesLines:names"] == [["tank level"]]
+    assert len(data["/u/pump\\/valve"]["value"]) == len(res.spikes)
+    queries = _blueprint_queries(path)
+    assert "+ /u/pump\\/valve" in queries and "+ /u/pump\\/valve/stem" in queries
+    assert not any("/u/0" in q for q in queries)
+
+
+def test_unnamed_plants_keep_index_paths(tmp_path):
+    from test_rerun import write_rrd
+
+    res = ns.simulate(ns.Plant([[1.0]], [[1.0]], [[1.0]]), PAIR, **PAPER)
+    path = tmp_path / "bare.rrd"
+    write_rrd(path, lambda rec: ns.log_to_rerun(res, rec))
+    assert {"/x/0", "/y/0", "/u/0", "/u/0/stem"} <= _entities(path)
+    assert "+ /u/0" in _blueprint_queries(path)
+
+
+def test_entity_path_parts_stay_distinct():
+    from neurospike.viz.rerun_layout import entity_parts, unique_parts
+
+    # names that escape to one part (only the given names are distinct, so the escaped parts are fed in)
+    assert unique_parts(["a", "a", "a_1", "b", "a"]) == ["a", "a_1", "a_1_2", "b", "a_4"]
+    plant = ns.Plant(np.eye(3), np.ones((3, 1)), np.ones((1, 3)), states=["p q", "p\\ q", "p"])
+    parts = entity_parts(plant)
+    assert parts == {"x": ["p\\ q", "p\\\\\\ q", "p"], "u": ["0"], "y": ["0"]}
+    assert len(set(parts["x"])) == 3
 
 
 @pytest.mark.parametrize("kwargs, match", [

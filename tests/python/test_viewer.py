@@ -76,6 +76,30 @@ def test_headless_native_viewer_draws_spikes_and_pairs(tmp_path):
     assert near(sp2, NEURON_COLORS[1]) < 50  # with several pairs the spikes take the pair colours
 
 
+def test_named_plant_is_drawn_under_its_entity_paths(tmp_path):
+    """A plant named in python-control's way, with names Rerun must escape (a space, a slash): its series
+    sit at x/tank\\ level, u/pump\\ valve, ... and the layout's spike panel, which lists those paths,
+    draws the spikes of both pairs in their colours (a path the layout got wrong would leave it empty)."""
+    import control as ct
+
+    base = two_pair_run()
+    plant = ns.Plant(base.plant.A, base.plant.B, base.plant.C, states=["tank level", "a/b", "θ", "x[3]"],
+                     inputs=["pump valve", "heater/fan"], outputs=["level sensor", "thermometer"])
+    assert ns.as_plant(ct.ss(plant.A, plant.B, plant.C, 0, states=list(plant.state_labels),
+                             inputs=list(plant.input_labels), outputs=list(plant.output_labels))).named() == plant.named()
+    res = ns.simulate(plant, base.pairs, 10.0, [2.0, 0.0, 0.0, -1.0])
+    write_rrd(tmp_path / "named.rrd", lambda rec: ns.log_to_rerun(res, rec, zoom=(5.0, 10.0)))
+    entities = {ch.entity_path for ch in rrc.RrdReader(str(tmp_path / "named.rrd")).store().stream()}
+    assert {"/x/tank\\ level", "/u/pump\\ valve/pair/0", "/u/heater\\/fan/pair/1", "/u/heater\\/fan/stem"} <= entities
+    with headless_viewer(tmp_path) as viewer:
+        st = viewer.load(tmp_path / "named.rrd", {"jump": len(res.spikes)})
+        assert all(not v.reports for v in st.views), [v.reports for v in st.views]
+        img = viewer.screenshot(tmp_path / "named.png")
+    assert near(img, PALETTE[0]) > 2000  # the state and output lines
+    sp = spike_panel(img)
+    assert near(sp, PAIR_COLORS[0]) > 200 and near(sp, PAIR_COLORS[1]) > 200  # pair 0 gold, pair 1 magenta
+
+
 def test_a_second_run_of_one_scenario_opens_in_its_own_layout(tmp_path):
     """`neurospike run paper --t-final 100`, then `neurospike run paper` (20 s), both opened in one viewer:
     the 20 s run is drawn on its own 0-20 s axes, so its spikes reach the right half of the spike panel.

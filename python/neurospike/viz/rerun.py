@@ -29,6 +29,10 @@ sampled hybrid arc)):
 ``spikes``                     one TextLog line per spike
 =============================  ====================================================
 
+``<i>`` is the index, or the plant's name of the state, input or output where it has one (python-control's
+``states=``, ``inputs=``, ``outputs=``), escaped by Rerun's ``escape_entity_path_part``: ``x/position``,
+``u/pump``, ``y/level\\ sensor`` (:func:`~neurospike.viz.rerun_layout.entity_parts`).
+
 Both sides of every jump are logged: the row before the jump has ``jump = j - 1``, the row after
 it ``jump = j``, both at the same ``time`` and in consecutive rows (a vertical segment in the plot).
 Simultaneous jumps share their middle sides, so every (t, j) of the hybrid arc appears exactly once.
@@ -57,7 +61,7 @@ from ..arc_sampling import (ArcRows, ArcSampler, SamplingOptions, SpikeBlock, as
                             result_sampler, signal_breakpoints)
 from ..engine import FlowRecord
 from .rerun_layout import (NEURON_COLORS, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES, blueprint_layout,
-                           default_blueprint, jump_window, lighten, pair_color, seconds_to_ns)
+                           default_blueprint, entity_parts, jump_window, lighten, pair_color, seconds_to_ns)
 
 __all__ = ["RerunStreamer", "log_to_rerun", "default_blueprint", "seconds_to_ns", "jump_window", "flush_recording",
            "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
@@ -177,6 +181,10 @@ class RerunStreamer:
         # what the blueprint is made of (and what a recording's application id names: application_id)
         self.layout = blueprint_layout(plant, self.pairs, t_final=self.t_final, zoom=self.zoom, timeline=timeline,
                                        signals=disturbance is not None or noise is not None)
+        parts = entity_parts(plant)  # the entity paths x/<part>, u/<part>, y/<part>: the names where given
+        self._x = [f"x/{q}" for q in parts["x"]]
+        self._y = [f"y/{q}" for q in parts["y"]]
+        self._u = {i: f"u/{parts['u'][i]}" for i in range(self.m)}
         self.viewer_lost: str | None = None
         self._arc = ArcSampler(plant, self.pairs, t_final=self.t_final, initial_state=initial_state,
                                initial_potentials=initial_potentials, sampling=self.sampling,
@@ -209,20 +217,20 @@ class RerunStreamer:
         npal = len(PALETTE)
         xl, ul, yl = self._labels()
         for i in range(self.n):
-            rec.log(f"x/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[xl[i]], widths=[2.0],
+            rec.log(self._x[i], rr.SeriesLines(colors=[PALETTE[i % npal]], names=[xl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
         for i in range(self.p):
-            rec.log(f"y/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[yl[i]], widths=[2.0],
+            rec.log(self._y[i], rr.SeriesLines(colors=[PALETTE[i % npal]], names=[yl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
         for i in self.inputs_used:
             # colours and marker sizes of the spike points are sent per spike (neuron colour, size ~ |u|)
-            rec.log(f"u/{i}", rr.SeriesPoints(names=[f"{ul[i]} spikes"], markers=["circle"]), static=True)
+            rec.log(self._u[i], rr.SeriesPoints(names=[f"{ul[i]} spikes"], markers=["circle"]), static=True)
             # stems: no aggregation, so the (t,0) -> (t,u) -> (t,0) order is kept when zoomed out
-            rec.log(f"u/{i}/stem", rr.SeriesLines(colors=[STEM_COLOR], names=[ul[i]], widths=[1.0],
+            rec.log(f"{self._u[i]}/stem", rr.SeriesLines(colors=[STEM_COLOR], names=[ul[i]], widths=[1.0],
                                                   aggregation_policy="Off"), static=True)
             if self.K > 1:  # one series per pair: its colour and its legend entry
                 for k in self._pairs_on(i):
-                    rec.log(f"u/{i}/pair/{k}", rr.SeriesPoints(names=[f"pair {k}" + (f" → {ul[i]}" if self.m > 1 else "")],
+                    rec.log(f"{self._u[i]}/pair/{k}", rr.SeriesPoints(names=[f"pair {k}" + (f" → {ul[i]}" if self.m > 1 else "")],
                                                                markers=["circle"]), static=True)
         for k in range(self.K):
             for nrn in (1, 2):
@@ -288,9 +296,9 @@ class RerunStreamer:
             return
         t, j, r = rows.time, rows.jump, rows.row
         for i in range(self.n):
-            self._send_series(f"x/{i}", t, j, r, rows.states[i])
+            self._send_series(self._x[i], t, j, r, rows.states[i])
         for i in range(self.p):
-            self._send_series(f"y/{i}", t, j, r, rows.outputs[i])
+            self._send_series(self._y[i], t, j, r, rows.outputs[i])
         for k in range(self.K):
             for nrn in (1, 2):
                 self._send_series(f"xi/{k}/{nrn}", t, j, r, rows.potentials[k, nrn - 1])
@@ -324,19 +332,19 @@ class RerunStreamer:
             colors = np.array([NEURON_COLORS[int(q)] for q in neuron[sel]], np.uint8).reshape(-1, 3)
             sizes = (2.0 + 3.0 * np.abs(u[sel]) / amax).astype(np.float32)
             self.rec.send_columns(
-                f"u/{i}", indexes=self._indexes(ts[sel], jj[sel], rr_[sel]),
+                self._u[i], indexes=self._indexes(ts[sel], jj[sel], rr_[sel]),
                 columns=[*rr.Scalars.columns(scalars=u[sel]), *rr.SeriesPoints.columns(colors=colors, marker_sizes=sizes)],
             )
             # stems (t, 0) -> (t, u) -> (t, 0)
             us = u[sel]
             v3 = np.stack([np.zeros_like(us), us, np.zeros_like(us)], axis=1).reshape(-1)
-            self._send_series(f"u/{i}/stem", np.repeat(ts[sel], 3), np.repeat(jj[sel], 3), np.repeat(rr_[sel], 3), v3)
+            self._send_series(f"{self._u[i]}/stem", np.repeat(ts[sel], 3), np.repeat(jj[sel], 3), np.repeat(rr_[sel], 3), v3)
             if self.K > 1:
                 for k in self._pairs_on(i):
                     sk = sel & (pair == k)
                     if sk.any():
                         self.rec.send_columns(
-                            f"u/{i}/pair/{k}", indexes=self._indexes(ts[sk], jj[sk], rr_[sk]),
+                            f"{self._u[i]}/pair/{k}", indexes=self._indexes(ts[sk], jj[sk], rr_[sk]),
                             columns=[*rr.Scalars.columns(scalars=u[sk]),
                                      *rr.SeriesPoints.columns(colors=np.array([pair_color(k)] * int(sk.sum()), np.uint8),
                                                               marker_sizes=(2.0 + 3.0 * np.abs(u[sk]) / amax

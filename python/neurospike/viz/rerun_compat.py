@@ -12,6 +12,10 @@ What changed between the two ends, for the parts neurospike uses:
 * the time panel's play state left the blueprint in 0.45 (``TimePanel(play_state=...)`` is
   refused). The default layout sets none, on every release; the plots open on the whole run by their
   own view range instead (see :func:`~neurospike.viz.rerun_layout.default_blueprint`).
+
+Calls that both ends share are made directly, e.g. ``rerun.escape_entity_path_part`` (the entity path
+of a named state, :func:`~neurospike.viz.rerun_layout.entity_parts`), which 0.41 and 0.47 both offer
+and escape alike.
 """
 
 from __future__ import annotations

@@ -11,8 +11,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 
-__all__ = ["application_id", "blueprint_layout", "default_blueprint", "jump_window", "pair_color", "seconds_to_ns", "PALETTE", "NEURON_COLORS",
-           "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
+__all__ = ["application_id", "blueprint_layout", "default_blueprint", "entity_parts", "jump_window", "pair_color",
+           "seconds_to_ns", "unique_parts", "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
 
 TIMELINES = ("time", "jump", "row")
 
@@ -44,6 +44,46 @@ PAIR_COLORS: tuple[tuple[int, int, int], ...] = (
 STEM_COLOR = (150, 150, 150)  # thin grey stems under the coloured spike points
 
 
+def unique_parts(parts: Sequence[str]) -> list[str]:
+    """``parts`` made distinct, in order: a part equal to an earlier one gets ``_<index>`` (its position),
+    then ``_<index>_2``, ... until it is new, so that no two series ever share an entity path."""
+    out: list[str] = []
+    used: set[str] = set()
+    for i, part in enumerate(parts):
+        cand, extra = part, 1
+        while cand in used:
+            cand = f"{part}_{i}" if extra == 1 else f"{part}_{i}_{extra}"
+            extra += 1
+        used.add(cand)
+        out.append(cand)
+    return out
+
+
+def entity_parts(plant: Any) -> dict[str, list[str]]:
+    """The last entity-path part of each state (``"x"``), input (``"u"``) and output (``"y"``) of ``plant``.
+
+    Where the plant's names were given (python-control's ``states=``, ``inputs=``, ``outputs=``, kept by
+    :class:`~neurospike.Plant`) a series is named after them, escaped by Rerun's own
+    ``escape_entity_path_part`` (``"tank level"`` -> ``x/tank\\ level``): a user finds ``x/position``, not
+    ``x/0``. Names that are not given keep the index (``x/0``, ``u/1``), as for bare matrices.
+    Every part is distinct (:func:`unique_parts`).
+    """
+    shape = {"x": int(np.asarray(plant.A).shape[0]), "u": int(np.asarray(plant.B).shape[1]),
+             "y": int(np.asarray(plant.C).shape[0])}
+    named_fn = getattr(plant, "named", None)
+    given = named_fn() if callable(named_fn) else {}
+    out: dict[str, list[str]] = {}
+    for key, kind in (("x", "states"), ("u", "inputs"), ("y", "outputs")):
+        names = given.get(kind)
+        if names is None or len(names) != shape[key]:
+            out[key] = [str(i) for i in range(shape[key])]
+            continue
+        import rerun as rr
+
+        out[key] = unique_parts([rr.escape_entity_path_part(str(name)) for name in names])
+    return out
+
+
 def application_id(name: str, layout: Mapping[str, Any] | None = None) -> str:
     """The Rerun application id of a recording named ``name`` whose layout is ``layout``.
 
@@ -70,17 +110,21 @@ def blueprint_layout(plant: Any, pairs: Sequence[Any], *, t_final: float, zoom: 
     """The arguments of :func:`default_blueprint` for a run of ``plant`` (A, B, C) with ``pairs``
     (:class:`~neurospike.NeuronPair`) on [0, ``t_final``]: its shape, the inputs the pairs kick, the
     zoom window (default the second half of the run), the spike panel's range (``max |alpha|``), the
-    timeline it opens on and whether a panel of signals is drawn. Known before the run, so that the
+    timeline it opens on and whether a panel of signals is drawn; the entity-path parts of the inputs
+    used (:func:`entity_parts`: the plant's names where it has them). Known before the run, so that the
     recording's :func:`application_id` can be chosen when it is created.
     """
     t_final = float(t_final)
     z = (0.5 * t_final, t_final) if zoom is None else (float(zoom[0]), float(zoom[1]))
+    inputs_used = sorted({int(p.input) for p in pairs})
+    parts = entity_parts(plant)
     return {
         "nstates": int(np.asarray(plant.A).shape[0]),
         "noutputs": int(np.asarray(plant.C).shape[0]),
         "ninputs": int(np.asarray(plant.B).shape[1]),
         "npairs": len(pairs),
-        "inputs_used": sorted({int(p.input) for p in pairs}),
+        "inputs_used": inputs_used,
+        "input_parts": [parts["u"][i] for i in inputs_used],
         "signals": bool(signals),
         "zoom": z,
         "spike_range": max(max(abs(float(a)) for p in pairs for a in p.alpha), 1e-300),
@@ -123,14 +167,15 @@ def seconds_to_ns(t: Any) -> np.ndarray:
 
 
 def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *, inputs_used: Sequence[int] | None = None,
-                      signals: bool = False, zoom: tuple[float, float] | None = None,
+                      input_parts: Sequence[str] | None = None, signals: bool = False, zoom: tuple[float, float] | None = None,
                       zoom_jumps: tuple[int, int] | None = None, spike_range: float | None = None,
                       timeline: str = "time", t_final: float | None = None):
     """The default Rerun blueprint: states (and a zoom on ``zoom = (t0, t1)``, the steady state) |
     outputs | spiking inputs | potentials with thresholds | spike log.
 
     ``zoom_jumps = (j0, j1)`` is the zoom window on the ``jump`` timeline (:func:`jump_window` of the
-    spike times; without it the zoom shows the whole run there). ``spike_range`` (``max |alpha|``) fixes
+    spike times; without it the zoom shows the whole run there). ``input_parts`` are the entity-path parts
+    of the inputs in ``inputs_used`` (``u/<part>``, :func:`entity_parts`; default their indices). ``spike_range`` (``max |alpha|``) fixes
     the y range of the spike panel to +-1.25 of it. ``timeline`` is the timeline the recording opens
     on (``time``, ``jump`` or ``row``). With ``signals`` a further plot shows the disturbance v and
     the measurement noise w. ``t_final`` makes every plot on ``time`` open on the whole run [0, t_final]
@@ -145,6 +190,13 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
     if timeline not in TIMELINES:
         raise ValueError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
     inputs = sorted(set(range(ninputs) if inputs_used is None else inputs_used))
+    if input_parts is None:
+        input_parts = [str(i) for i in inputs]
+    elif inputs_used is None or len(input_parts) != len(inputs_used):
+        raise ValueError(f"input_parts must name each of inputs_used, got {list(input_parts)} for {inputs_used}")
+    else:  # in the order of `inputs`
+        part_of = dict(zip((int(i) for i in inputs_used), input_parts))
+        input_parts = [part_of[i] for i in inputs]
     whole_run = None
     if t_final is not None and timeline == "time":
         whole_run = rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(nanos=0),
@@ -172,7 +224,8 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
         states = rrb.Horizontal(states, zoom_view, column_shares=[2.0, 1.0])
     outputs = rrb.TimeSeriesView(origin="/y", name="Outputs y", axis_x=link, plot_legend=_legend(rrb, noutputs))
     # Spikes in a panel of their own: next to y(0) (20 in the paper) they would be flattened to a line.
-    contents = [f"+ /u/{i}" if npairs == 1 else f"+ /u/{i}/pair/**" for i in inputs] + [f"+ /u/{i}/stem" for i in inputs]
+    contents = ([f"+ /u/{u}" if npairs == 1 else f"+ /u/{u}/pair/**" for u in input_parts]
+                + [f"+ /u/{u}/stem" for u in input_parts])
     axis_y = None if not spike_range else rrb.ScalarAxis(range=(-1.25 * spike_range, 1.25 * spike_range))
     spikes = rrb.TimeSeriesView(origin="/", contents=contents, axis_x=link, axis_y=axis_y,
                                 plot_legend=_legend(rrb, len(inputs) * (1 if npairs == 1 else 1 + npairs)),
