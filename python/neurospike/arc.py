@@ -29,6 +29,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from .errors import InvalidInputError
+
 __all__ = ["HybridArc", "Run", "jump_sides", "hybrid_arc", "steady_window", "inter_spike_times", "ultimate_bound",
            "bound_is_exact", "BOUND_SAMPLES", "Regime", "regime", "Figures", "figures", "no_data", "window_bound",
            "spike_rates"]
@@ -209,7 +211,7 @@ def ultimate_bound(run: Run, window: tuple[float, float], *, turning_points: boo
         return np.full(n, math.nan)
     if not getattr(run, "recorded", True):
         if t0 != float(run.metrics["window_start"]) or t1 != float(run.t_end):
-            raise ValueError(f"a run without an event log has its bound over [{run.metrics['window_start']}, t_end] "
+            raise InvalidInputError(f"a run without an event log has its bound over [{run.metrics['window_start']}, t_end] "
                              f"only, not over [{t0}, {t1}]; simulate with record_events=True")
         return np.full(n, float(run.metrics["max_abs_x_window"]))
     bound = _arc_points_max(run, t0, t1, n)

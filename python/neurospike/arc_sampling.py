@@ -20,6 +20,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .engine import FlowRecord
+from .errors import InvalidInputError
 
 __all__ = ["SamplingOptions", "ArcRows", "SpikeBlock", "ArcSampler", "Sampler", "record_sampler",
            "result_sampler", "signal_breakpoints", "sample_arc", "as_pairs"]
@@ -51,11 +52,11 @@ class SamplingOptions:
 
     def __post_init__(self) -> None:
         if int(self.samples_per_flow) != self.samples_per_flow or self.samples_per_flow < 0:
-            raise ValueError(f"samples_per_flow must be a non-negative integer, got {self.samples_per_flow!r}")
+            raise InvalidInputError(f"samples_per_flow must be a non-negative integer, got {self.samples_per_flow!r}")
         if self.max_samples_per_flow < self.samples_per_flow:
-            raise ValueError("max_samples_per_flow must be >= samples_per_flow")
+            raise InvalidInputError("max_samples_per_flow must be >= samples_per_flow")
         if self.max_spacing is not None and not self.max_spacing > 0:
-            raise ValueError(f"max_spacing must be > 0, got {self.max_spacing!r}")
+            raise InvalidInputError(f"max_spacing must be > 0, got {self.max_spacing!r}")
 
     def interior_times(self, a: np.ndarray, b: np.ndarray, t_final: float, *, partial: bool = False,
                        breakpoints: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

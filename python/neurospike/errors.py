@@ -1,19 +1,32 @@
 """Every exception neurospike raises on purpose, each a subclass of a builtin.
 
-Bad arguments raise plain :class:`ValueError` with a message naming the problem; the classes
-here add what a caller may want to catch on its own (python-control's ``exception.py`` is the
-pattern).
+Bad input -- an argument, a file or a combination neurospike refuses -- raises an
+:class:`InvalidInputError` (a :class:`ValueError`; :class:`InvalidTypeError` for an argument of
+the wrong type is a :class:`TypeError` too) with a message naming the problem, before any work.
+Every class here is one. Anything else that escapes neurospike (a plain ``ValueError`` from
+deep inside, an error of a dependency) is not the caller's fault: the command line tells the
+two apart (exit status 2 for bad input, 70 for an internal error). python-control's
+``exception.py`` is the pattern.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["InputFileError", "ScenarioError", "SweepFileError", "NotApplicableError", "InfeasibleDesignError",
+__all__ = ["InvalidInputError", "InvalidTypeError", "InputFileError", "ScenarioError", "SweepFileError", "NotApplicableError", "InfeasibleDesignError",
            "CliError", "keyboard_interrupt"]
 
 
-class InputFileError(ValueError):
+class InvalidInputError(ValueError):
+    """Bad input: a value, a shape or a combination of arguments that neurospike refuses, named in
+    the message. The base of every error neurospike raises on purpose."""
+
+
+class InvalidTypeError(InvalidInputError, TypeError):
+    """An argument of a type neurospike does not take (``except TypeError`` catches it too)."""
+
+
+class InputFileError(InvalidInputError):
     """A TOML input file (scenario or sweep) could not be read; the message is one line."""
 
 
@@ -25,7 +38,7 @@ class SweepFileError(InputFileError):
     """A sweep TOML file could not be read."""
 
 
-class NotApplicableError(ValueError):
+class NotApplicableError(InvalidInputError):
     """Theorem 1 does not apply, so no guarantee is computed.
 
     Raised for plants outside the theorem: ``a <= 0``, more than one state, ``c*b <= 0``,
@@ -35,11 +48,11 @@ class NotApplicableError(ValueError):
     """
 
 
-class InfeasibleDesignError(ValueError):
+class InfeasibleDesignError(InvalidInputError):
     """No parameter choice meets the requested design specification."""
 
 
-class CliError(ValueError):
+class CliError(InvalidInputError):
     """A user-facing error of the command line: printed as one line, exit status 2."""
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from .errors import InvalidInputError
 from .validation import neuron_values, non_negative_int
 
 __all__ = ["NeuronPair", "as_pairs"]
@@ -78,10 +79,10 @@ def as_pairs(pairs: Any) -> tuple[NeuronPair, ...]:
     try:
         out = tuple(pairs)
     except TypeError:
-        raise ValueError(f"pairs must be a NeuronPair or a sequence of them, got {type(pairs).__name__}") from None
+        raise InvalidInputError(f"pairs must be a NeuronPair or a sequence of them, got {type(pairs).__name__}") from None
     if not out:
-        raise ValueError("at least one NeuronPair is required")
+        raise InvalidInputError("at least one NeuronPair is required")
     for i, p in enumerate(out):
         if not isinstance(p, NeuronPair):
-            raise ValueError(f"pairs[{i}] must be a NeuronPair, got {type(p).__name__}")
+            raise InvalidInputError(f"pairs[{i}] must be a NeuronPair, got {type(p).__name__}")
     return out

@@ -9,6 +9,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import InvalidInputError
 from .validation import real_matrix
 
 __all__ = ["Plant", "as_plant"]
@@ -65,13 +66,13 @@ class Plant:
         C = real_matrix(C, "C")
         n = A.shape[0]
         if A.shape != (n, n):
-            raise ValueError(f"A must be square, got shape {A.shape}")
+            raise InvalidInputError(f"A must be square, got shape {A.shape}")
         if B.shape[0] != n:
             if B.ndim == 2 and B.shape == (1, n) and n > 1:
-                raise ValueError(f"B must have {n} rows, got shape {B.shape} (a row vector? use a column)")
-            raise ValueError(f"B must have {n} rows, got shape {B.shape}")
+                raise InvalidInputError(f"B must have {n} rows, got shape {B.shape} (a row vector? use a column)")
+            raise InvalidInputError(f"B must have {n} rows, got shape {B.shape}")
         if C.shape[1] != n:
-            raise ValueError(f"C must have {n} columns, got shape {C.shape}")
+            raise InvalidInputError(f"C must have {n} columns, got shape {C.shape}")
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "B", B)
         object.__setattr__(self, "C", C)
@@ -131,20 +132,20 @@ class Plant:
         if isinstance(sys, Plant):
             return sys
         if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)):
-            raise ValueError(
+            raise InvalidInputError(
                 f"expected a python-control StateSpace or TransferFunction, got {type(sys).__name__}"
             )
         if not ct.isctime(sys, strict=False) or (sys.dt not in (None, 0)):
-            raise ValueError(f"the plant must be continuous-time, got dt = {sys.dt}")
+            raise InvalidInputError(f"the plant must be continuous-time, got dt = {sys.dt}")
         ss = ct.ss(sys) if isinstance(sys, ct.TransferFunction) else sys
         D = np.asarray(ss.D, dtype=float)
         if D.size and np.any(D != 0):
-            raise ValueError(
+            raise InvalidInputError(
                 "the plant's feedthrough D must be zero (a spike is an impulse; D would put a "
                 f"Dirac in y), got D = {D.tolist()}"
             )
         if ss.nstates == 0:
-            raise ValueError("the plant has no states (a static gain cannot be spike-controlled)")
+            raise InvalidInputError("the plant has no states (a static gain cannot be spike-controlled)")
         names = {key: list(labels) for key, labels, sig in (("states", ss.state_labels, "x"),
                                                             ("inputs", ss.input_labels, "u"),
                                                             ("outputs", ss.output_labels, "y"))
@@ -167,15 +168,15 @@ def _labels(names: Sequence[str] | None, count: int, what: str) -> tuple[str, ..
     if names is None:
         return None
     if isinstance(names, str):
-        raise ValueError(f"{what} must be a list of {count} names, got the string {names!r}")
+        raise InvalidInputError(f"{what} must be a list of {count} names, got the string {names!r}")
     out = tuple(names)
     if len(out) != count:
-        raise ValueError(f"{what} must hold {count} names, got {len(out)}")
+        raise InvalidInputError(f"{what} must hold {count} names, got {len(out)}")
     bad = [s for s in out if not isinstance(s, str) or not s]
     if bad:
-        raise ValueError(f"{what} must be non-empty strings, got {bad[0]!r}")
+        raise InvalidInputError(f"{what} must be non-empty strings, got {bad[0]!r}")
     if len(set(out)) != len(out):
-        raise ValueError(f"{what} must be distinct, got {list(out)}")
+        raise InvalidInputError(f"{what} must be distinct, got {list(out)}")
     return out
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from .arc import HybridArc, Regime, figures, hybrid_arc, regime
 from .engine import FlowRecord, Metrics, SpikeLog, System, Termination
+from .errors import InvalidInputError
 
 __all__ = ["SpikeTrain", "TimeResponse", "HybridArc", "SimulationResult"]
 
@@ -240,7 +241,7 @@ class SimulationResult:
 
     def _record(self, what: str) -> FlowRecord:
         if self.flow_record is None:
-            raise ValueError(f"{what} needs the event log; simulate with record_events=True")
+            raise InvalidInputError(f"{what} needs the event log; simulate with record_events=True")
         return self.flow_record
 
     def sample(self, timepts: Any) -> TimeResponse:
@@ -262,15 +263,15 @@ class SimulationResult:
         try:
             t = np.asarray(timepts, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"timepts must be real numbers, got {np.asarray(timepts).dtype}") from None
+            raise InvalidInputError(f"timepts must be real numbers, got {np.asarray(timepts).dtype}") from None
         if t.ndim == 0:
             t = t.reshape(1)
         if t.ndim != 1:
-            raise ValueError(f"timepts must be 1-D, got shape {t.shape}")
+            raise InvalidInputError(f"timepts must be 1-D, got shape {t.shape}")
         if not np.all(np.isfinite(t)):
-            raise ValueError("timepts must be finite")
+            raise InvalidInputError("timepts must be finite")
         if t.size and (t.min() < 0 or t.max() > self.t_end):
-            raise ValueError(f"timepts must lie in [0, t_end = {self.t_end}], got [{t.min()}, {t.max()}]")
+            raise InvalidInputError(f"timepts must lie in [0, t_end = {self.t_end}], got [{t.min()}, {t.max()}]")
         s = record.sample(t, self.t_end)
         return TimeResponse(time=t, states=s.states, outputs=s.outputs, true_outputs=s.true_outputs,
                             potentials=s.potentials,

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InvalidInputError
 from .validation import finite_real, non_negative_int, positive_real
 
 __all__ = ["PiecewiseLinear"]
@@ -45,30 +46,36 @@ class PiecewiseLinear:
     after: str = "hold"
 
     def __post_init__(self):
-        t = np.array(self.times, dtype=float).reshape(-1) if np.ndim(self.times) <= 1 else None
+        try:
+            t = np.array(self.times, dtype=float).reshape(-1) if np.ndim(self.times) <= 1 else None
+        except (TypeError, ValueError) as exc:  # numpy's own error would not say which argument
+            raise InvalidInputError(f"times must be real numbers, got {self.times!r} ({exc})") from None
         if t is None:
-            raise ValueError(f"times must be 1-D, got shape {np.shape(self.times)}")
+            raise InvalidInputError(f"times must be 1-D, got shape {np.shape(self.times)}")
         if t.size == 0:
-            raise ValueError("times must hold at least one breakpoint")
-        v = np.array(self.values, dtype=float)
+            raise InvalidInputError("times must hold at least one breakpoint")
+        try:
+            v = np.array(self.values, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"values must be real numbers, got {self.values!r} ({exc})") from None
         if v.ndim == 1:
             v = v.reshape(-1, 1)
         if v.ndim != 2 or v.shape[0] != t.size:
-            raise ValueError(f"values must have shape ({t.size},) or ({t.size}, channels), got {np.shape(self.values)}")
+            raise InvalidInputError(f"values must have shape ({t.size},) or ({t.size}, channels), got {np.shape(self.values)}")
         if v.shape[1] == 0:
-            raise ValueError("values must have at least one channel")
+            raise InvalidInputError("values must have at least one channel")
         if not np.all(np.isfinite(t)):
-            raise ValueError(f"times must be finite, got {t[~np.isfinite(t)][0]} at index {int(np.argmax(~np.isfinite(t)))}")
+            raise InvalidInputError(f"times must be finite, got {t[~np.isfinite(t)][0]} at index {int(np.argmax(~np.isfinite(t)))}")
         if not np.all(np.isfinite(v)):
             i, j = (int(k) for k in np.argwhere(~np.isfinite(v))[0])
-            raise ValueError(f"values[{i}, {j}] is not finite ({v[i, j]})")
+            raise InvalidInputError(f"values[{i}, {j}] is not finite ({v[i, j]})")
         d = np.diff(t)
         if np.any(d <= 0):
             k = int(np.argmax(d <= 0))
             word = "repeated" if d[k] == 0 else "unsorted"
-            raise ValueError(f"breakpoints must be strictly increasing ({word}): times[{k}] = {t[k]}, times[{k + 1}] = {t[k + 1]}")
+            raise InvalidInputError(f"breakpoints must be strictly increasing ({word}): times[{k}] = {t[k]}, times[{k + 1}] = {t[k + 1]}")
         if self.after not in _AFTER:
-            raise ValueError(f"after must be one of {_AFTER}, got {self.after!r}")
+            raise InvalidInputError(f"after must be one of {_AFTER}, got {self.after!r}")
         t.setflags(write=False)
         v.setflags(write=False)
         object.__setattr__(self, "times", t)
@@ -111,15 +118,15 @@ class PiecewiseLinear:
         """
         t_final, t_start = finite_real(t_final, "t_final"), finite_real(t_start, "t_start")
         if not t_final > t_start:
-            raise ValueError(f"need finite t_start < t_final, got {t_start}, {t_final}")
+            raise InvalidInputError(f"need finite t_start < t_final, got {t_start}, {t_final}")
         step = positive_real(step, "step")
         amplitude = finite_real(amplitude, "amplitude")
         if not amplitude >= 0:
-            raise ValueError(f"amplitude must be finite and >= 0, got {amplitude}")
+            raise InvalidInputError(f"amplitude must be finite and >= 0, got {amplitude}")
         channels = non_negative_int(channels, "channels")
         count = int(np.ceil((t_final - t_start) / step - 1e-9)) + 1
         if count > 50_000_000:
-            raise ValueError(f"{count} breakpoints requested; use a larger step")
+            raise InvalidInputError(f"{count} breakpoints requested; use a larger step")
         times = t_start + step * np.arange(count)
         rng = np.random.default_rng(seed)
         values = rng.uniform(-amplitude, amplitude, size=(count, channels))

@@ -11,7 +11,7 @@ import numpy as np
 
 from . import engine
 from .engine import FlowRecord, SpikeLog, Termination
-from .errors import keyboard_interrupt
+from .errors import InvalidInputError, keyboard_interrupt
 from .neurons import NeuronPair, as_pairs
 from .plant import Plant, as_plant
 from .progress import progress_bar
@@ -35,27 +35,27 @@ def check_model(plant: Plant, pairs: Sequence[NeuronPair], disturbance: Any, dis
     """
     for k, p in enumerate(pairs):
         if p.output >= plant.noutputs:
-            raise ValueError(f"pairs[{k}].output = {p.output} is out of range: the plant has {plant.noutputs} output(s)")
+            raise InvalidInputError(f"pairs[{k}].output = {p.output} is out of range: the plant has {plant.noutputs} output(s)")
         if p.input >= plant.ninputs:
-            raise ValueError(f"pairs[{k}].input = {p.input} is out of range: the plant has {plant.ninputs} input(s)")
+            raise InvalidInputError(f"pairs[{k}].input = {p.input} is out of range: the plant has {plant.ninputs} input(s)")
     E = None
     if disturbance is not None:
         if not isinstance(disturbance, PiecewiseLinear):
-            raise ValueError(f"disturbance must be a neurospike.PiecewiseLinear, got {type(disturbance).__name__}")
+            raise InvalidInputError(f"disturbance must be a neurospike.PiecewiseLinear, got {type(disturbance).__name__}")
         E = plant.B if disturbance_matrix is None else rows_matrix(disturbance_matrix, plant.nstates,
                                                                     "disturbance_matrix")
         if E.shape[1] != disturbance.channels:
-            raise ValueError(f"disturbance has {disturbance.channels} channel(s) but the disturbance matrix has "
+            raise InvalidInputError(f"disturbance has {disturbance.channels} channel(s) but the disturbance matrix has "
                              f"{E.shape[1]} column(s)")
     elif disturbance_matrix is not None:
-        raise ValueError("disturbance_matrix given without a disturbance")
+        raise InvalidInputError("disturbance_matrix given without a disturbance")
     if noise is not None:
         if not isinstance(noise, PiecewiseLinear):
-            raise ValueError(f"noise must be a neurospike.PiecewiseLinear, got {type(noise).__name__}")
+            raise InvalidInputError(f"noise must be a neurospike.PiecewiseLinear, got {type(noise).__name__}")
         if noise.channels == 1 and plant.noutputs > 1:
             noise = PiecewiseLinear(noise.times, np.repeat(noise.values, plant.noutputs, axis=1), noise.after)
         if noise.channels != plant.noutputs:
-            raise ValueError(f"noise has {noise.channels} channel(s) but the plant has {plant.noutputs} output(s)")
+            raise InvalidInputError(f"noise has {noise.channels} channel(s) but the plant has {plant.noutputs} output(s)")
     return E, noise
 
 
@@ -147,7 +147,7 @@ def _validate(plant: Any, pairs: Any, t_final: Any, initial_state: Any, initial_
     run.record = bool(record_events)
     run.flow = engine.flow_method(flow)
     if not isinstance(stop_diverged, (bool, np.bool_)):
-        raise ValueError(f"stop_diverged must be True or False, got {stop_diverged!r}")
+        raise InvalidInputError(f"stop_diverged must be True or False, got {stop_diverged!r}")
     run.stop_diverged = bool(stop_diverged)
     return run
 
@@ -238,7 +238,7 @@ class Simulator:
         """
         t = float(t)
         if math.isnan(t):
-            raise ValueError("advance_to: t is NaN")
+            raise InvalidInputError("advance_to: t is NaN")
         term = self._stepper.advance_to(t)
         log, flows = self._stepper.take()
         if self.record_events:
@@ -374,9 +374,9 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         chunks = 200 if (progress or recording is not None) else 1
     chunks = positive_int(chunks, "chunks")
     if recording is not None and not record_events:
-        raise ValueError("recording= needs the flow segments: use record_events=True")
+        raise InvalidInputError("recording= needs the flow segments: use record_events=True")
     if rerun_options is not None and recording is None:
-        raise ValueError("rerun_options given without a recording")
+        raise InvalidInputError("rerun_options given without a recording")
     if chunks == 1 and not progress and recording is None:
         # One engine call for the whole run: on short runs each crossing into the engine
         # costs about as much as a hundred spikes.

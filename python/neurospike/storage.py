@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from .engine import FlowRecord, SpikeLog, Termination, auto_flow, build_system, metrics_from_state
+from .errors import InvalidInputError, InvalidTypeError
 from .neurons import NeuronPair
 from .plant import Plant
 from .result import SimulationResult, SpikeTrain
@@ -64,7 +65,7 @@ def save(result: SimulationResult, path: str | os.PathLike) -> None:
         If ``result`` is not a :class:`~neurospike.SimulationResult`.
     """
     if not isinstance(result, SimulationResult):
-        raise TypeError(f"save() takes a SimulationResult, got {type(result).__name__}")
+        raise InvalidTypeError(f"save() takes a SimulationResult, got {type(result).__name__}")
     pairs = result.pairs
     header: dict[str, Any] = {
         "format": FORMAT, "version": VERSION, "termination": result.termination.name,
@@ -123,9 +124,9 @@ def load(path: str | os.PathLike) -> SimulationResult:
     try:
         header = json.loads(str(data.pop("header")))
     except (KeyError, ValueError):
-        raise ValueError(f"{os.fspath(path)}: not a neurospike run (no header)") from None
+        raise InvalidInputError(f"{os.fspath(path)}: not a neurospike run (no header)") from None
     if header.get("format") != FORMAT or header.get("version") != VERSION:
-        raise ValueError(f"{os.fspath(path)}: format {header.get('format')!r} version {header.get('version')!r}; "
+        raise InvalidInputError(f"{os.fspath(path)}: format {header.get('format')!r} version {header.get('version')!r}; "
                          f"this release reads {FORMAT!r} version {VERSION}")
     plant = Plant(data["A"], data["B"], data["C"], **header.get("names", {}))
     K = int(data["output"].size)

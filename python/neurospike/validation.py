@@ -1,6 +1,7 @@
 """Checks of arguments, one definition each: finite reals, counts, vectors and matrices.
 
-Every check raises :class:`ValueError` with the argument's name and the offending value, and
+Every check raises :class:`~neurospike.errors.InvalidInputError` (a :class:`ValueError`) with the
+argument's name and the offending value, and
 returns the value converted (a float, an int, a private float64 array). The fast paths for
 the common types come first: these run on every call of :func:`neurospike.simulate`.
 """
@@ -13,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import InvalidInputError
+
 __all__ = ["finite_real", "positive_real", "positive_bound", "non_negative_int", "positive_int", "real_vector",
            "real_matrix", "rows_matrix", "potential_array", "neuron_values"]
 
@@ -22,13 +25,13 @@ def finite_real(value: Any, name: str) -> float:
     if type(value) is float and math.isfinite(value):
         return value
     if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
+        raise InvalidInputError(f"{name} must be a real number, got {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real number, got {value!r} ({exc})") from None
+        raise InvalidInputError(f"{name} must be a real number, got {value!r} ({exc})") from None
     if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out}")
+        raise InvalidInputError(f"{name} must be finite, got {out}")
     return out
 
 
@@ -37,10 +40,10 @@ def positive_real(value: Any, name: str) -> float:
     if type(value) is float and math.isfinite(value) and value > 0:
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
+        raise InvalidInputError(f"{name} must be a real number, got {value!r}")
     out = float(value)
     if not (math.isfinite(out) and out > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {out}")
+        raise InvalidInputError(f"{name} must be finite and > 0, got {out}")
     return out
 
 
@@ -50,13 +53,13 @@ def positive_bound(value: Any, name: str) -> float:
     if type(value) is float and value > 0:
         return value
     if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
+        raise InvalidInputError(f"{name} must be a number, got {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+        raise InvalidInputError(f"{name} must be a number, got {value!r}") from None
     if not out > 0:
-        raise ValueError(f"{name} must be > 0, got {out}")
+        raise InvalidInputError(f"{name} must be > 0, got {out}")
     return out
 
 
@@ -65,7 +68,7 @@ def non_negative_int(value: Any, name: str) -> int:
     if type(value) is int and value >= 0:
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
-        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+        raise InvalidInputError(f"{name} must be a non-negative integer, got {value!r}")
     return int(value)
 
 
@@ -74,7 +77,7 @@ def positive_int(value: Any, name: str) -> int:
     if type(value) is int and value >= 1:
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        raise InvalidInputError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
 
 
@@ -84,19 +87,19 @@ def real_vector(value: Any, n: int, name: str) -> np.ndarray:
         # The common case, checked without the general conversion's copies (and, for the
         # short vectors of a state, without a ufunc and a reduction: a quarter of the cost).
         if not (all(map(math.isfinite, value.tolist())) if n <= 16 else np.isfinite(value).all()):
-            raise ValueError(f"{name}[{int(np.argmax(~np.isfinite(value)))}] is not finite")
+            raise InvalidInputError(f"{name}[{int(np.argmax(~np.isfinite(value)))}] is not finite")
         return value.copy()
     try:
         v = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real vector of length {n}, got {value!r}") from None
+        raise InvalidInputError(f"{name} must be a real vector of length {n}, got {value!r}") from None
     if v.ndim == 0:
         v = v.reshape(1)
     v = v.reshape(-1) if v.ndim == 2 and 1 in v.shape else v
     if v.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries, got shape {np.shape(value)}")
+        raise InvalidInputError(f"{name} must have {n} entries, got shape {np.shape(value)}")
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name}[{int(np.argmax(~np.isfinite(v)))}] is not finite")
+        raise InvalidInputError(f"{name}[{int(np.argmax(~np.isfinite(v)))}] is not finite")
     return v
 
 
@@ -108,16 +111,16 @@ def real_matrix(value: Any, name: str) -> np.ndarray:
         try:
             m = np.array(value, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a real matrix: {exc}") from None
+            raise InvalidInputError(f"{name} must be a real matrix: {exc}") from None
         if m.ndim == 0:
             m = m.reshape(1, 1)
         if m.ndim != 2:
-            raise ValueError(f"{name} must be 2-D, got an array of shape {m.shape}")
+            raise InvalidInputError(f"{name} must be 2-D, got an array of shape {m.shape}")
         if m.size == 0:
-            raise ValueError(f"{name} must not be empty, got shape {m.shape}")
+            raise InvalidInputError(f"{name} must not be empty, got shape {m.shape}")
     if not np.isfinite(m).all():
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(m))[0])
-        raise ValueError(f"{name}{list(bad)} is not finite ({m[bad]})")
+        raise InvalidInputError(f"{name}{list(bad)} is not finite ({m[bad]})")
     m.setflags(write=False)
     return m
 
@@ -128,13 +131,13 @@ def rows_matrix(value: Any, rows: int, name: str) -> np.ndarray:
     try:
         m = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real matrix") from None
+        raise InvalidInputError(f"{name} must be a real matrix") from None
     if m.ndim == 1 and m.size == rows:
         m = m.reshape(-1, 1)
     if m.ndim != 2 or m.shape[0] != rows:
-        raise ValueError(f"{name} must have {rows} rows, got shape {m.shape}")
+        raise InvalidInputError(f"{name} must have {rows} rows, got shape {m.shape}")
     if not np.all(np.isfinite(m)):
-        raise ValueError(f"{name} must be finite")
+        raise InvalidInputError(f"{name} must be finite")
     return m
 
 
@@ -146,13 +149,13 @@ def potential_array(value: Any, K: int, name: str = "initial_potentials") -> np.
     try:
         xi0 = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real (K, 2) array") from None
+        raise InvalidInputError(f"{name} must be a real (K, 2) array") from None
     if xi0.shape == (2,) and K == 1:
         xi0 = xi0.reshape(1, 2)
     if xi0.shape != (K, 2):
-        raise ValueError(f"{name} must have shape ({K}, 2), got {xi0.shape}")
+        raise InvalidInputError(f"{name} must have shape ({K}, 2), got {xi0.shape}")
     if not np.all(np.isfinite(xi0)) or np.any(xi0 < 0):
-        raise ValueError(f"{name} must be finite and >= 0")
+        raise InvalidInputError(f"{name} must be finite and >= 0")
     return xi0
 
 
@@ -172,20 +175,20 @@ def neuron_values(value: Any, name: str, *, positive: bool) -> tuple[float, floa
         try:
             items = tuple(value)
         except TypeError:
-            raise ValueError(f"{name} must be a number or a pair (neuron 1, neuron 2), got {value!r}") from None
+            raise InvalidInputError(f"{name} must be a number or a pair (neuron 1, neuron 2), got {value!r}") from None
         if len(items) != 2:
-            raise ValueError(f"{name} must be a number or a pair (neuron 1, neuron 2), got {len(items)} values")
+            raise InvalidInputError(f"{name} must be a number or a pair (neuron 1, neuron 2), got {len(items)} values")
     out = []
     for i, v in enumerate(items):
         try:
             f = float(v)
         except (TypeError, ValueError):
-            raise ValueError(f"{name} for neuron {i + 1} must be a real number, got {v!r}") from None
+            raise InvalidInputError(f"{name} for neuron {i + 1} must be a real number, got {v!r}") from None
         if not math.isfinite(f):
-            raise ValueError(f"{name} for neuron {i + 1} must be finite, got {f}")
+            raise InvalidInputError(f"{name} for neuron {i + 1} must be finite, got {f}")
         if positive and not f > 0:
-            raise ValueError(f"{name} for neuron {i + 1} must be > 0, got {f}")
+            raise InvalidInputError(f"{name} for neuron {i + 1} must be > 0, got {f}")
         if not positive and f < 0:
-            raise ValueError(f"{name} for neuron {i + 1} must be >= 0, got {f}")
+            raise InvalidInputError(f"{name} for neuron {i + 1} must be >= 0, got {f}")
         out.append(f)
     return (out[0], out[1])

@@ -34,6 +34,7 @@ import numpy as np
 import pytest
 
 import neurospike as ns
+from neurospike.errors import InvalidInputError, InvalidTypeError
 
 PY = sys.executable
 
@@ -79,7 +80,7 @@ PLANT_CASES = {
 @pytest.mark.parametrize("name", list(PLANT_CASES))
 def test_plant_rejects(name):
     args, match = PLANT_CASES[name]
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(InvalidInputError, match=match):  # the documented type of bad input, a ValueError
         ns.Plant(*args)
 
 
@@ -92,7 +93,7 @@ def test_plant_accepts_extreme_but_finite_magnitudes():
 def test_plant_from_control_rejects():
     import control as ct
 
-    with pytest.raises(ValueError, match="continuous-time"):
+    with pytest.raises(InvalidInputError, match="continuous-time"):
         ns.Plant.from_control(ct.ss(1.0, 1.0, 1.0, 0.0, dt=0.1))
     with pytest.raises(ValueError, match="feedthrough D must be zero"):
         ns.Plant.from_control(ct.ss(1.0, 1.0, 1.0, 1.0))
@@ -128,7 +129,7 @@ def test_neuron_pair_rejects(name):
     kw, match = PAIR_CASES[name]
     args = dict(alpha=0.5, mu=0.5, delta=0.1)
     args.update(kw)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(InvalidInputError, match=match):
         ns.NeuronPair(**args)
 
 
@@ -154,7 +155,7 @@ PWL_CASES = {
 @pytest.mark.parametrize("name", list(PWL_CASES))
 def test_piecewise_linear_rejects(name):
     args, match = PWL_CASES[name]
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(InvalidInputError, match=match):
         ns.PiecewiseLinear(*args)
     with pytest.raises(ValueError, match="after must be one of"):
         ns.PiecewiseLinear([0.0, 1.0], [1.0, 2.0], after="bad")
@@ -226,7 +227,7 @@ SIM_CASES = {
 @pytest.mark.parametrize("name", list(SIM_CASES))
 def test_simulate_rejects(name):
     kw, match = SIM_CASES[name]
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(InvalidInputError, match=match):
         _sim(**kw)
 
 
@@ -299,7 +300,7 @@ SAMPLE_CASES = {
 @pytest.mark.parametrize("name", list(SAMPLE_CASES))
 def test_sample_rejects(paper_result, name):
     t, match = SAMPLE_CASES[name]
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(InvalidInputError, match=match):
         paper_result.sample(t)
 
 
@@ -919,11 +920,24 @@ def test_a_sweep_base_checks_as_simulate_does(changes, match):
     ([ns.NeuronPair(0.5, 0.5, 0.1), 1], r"pairs\[1\] must be a NeuronPair, got int"),
 ])
 def test_every_entry_point_checks_pairs_with_one_rule(pairs, match):
-    # one check (neurons.as_pairs): the same ValueError from a run, a sweep and a bound
+    # one check (neurons.as_pairs): the same InvalidInputError from a run, a sweep and a bound
     plant = scalar_plant()
     calls = [lambda: ns.simulate(plant, pairs, 1.0, [1.0]), lambda: ns.Simulator(plant, pairs, 1.0, [1.0]),
              lambda: ns.SweepBase(plant, pairs, [1.0], t_final=1.0), lambda: ns.theory.practical_bound(plant, pairs),
              lambda: ns.theory.analog_equivalent(plant, pairs)]
     for call in calls:
-        with pytest.raises(ValueError, match=match):
+        with pytest.raises(InvalidInputError, match=match):
             call()
+
+
+def test_bad_input_types_are_the_builtins_too():
+    """InvalidTypeError is caught as TypeError and as InvalidInputError; every documented error is bad input."""
+    from neurospike import errors
+
+    with pytest.raises(InvalidTypeError, match="save\\(\\) takes a SimulationResult") as info:
+        ns.save("not a result", "x.npz")
+    assert isinstance(info.value, TypeError) and isinstance(info.value, ValueError)
+    for name in errors.__all__:
+        cls = getattr(errors, name)
+        if isinstance(cls, type):
+            assert issubclass(cls, InvalidInputError), name

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import InfeasibleDesignError
+from ..errors import InfeasibleDesignError, InvalidInputError
 from .search import rate_design
 
 __all__ = ["tradeoff", "COLUMNS"]
@@ -55,7 +55,7 @@ def tradeoff(plant: Any, bounds: Any, **options: Any) -> pd.DataFrame:
     """
     bs = np.ravel(np.asarray(bounds, dtype=float))
     if bs.size == 0 or not np.all(np.isfinite(bs) & (bs > 0)):
-        raise ValueError(f"bounds must be finite numbers > 0, got {np.ravel(bounds).tolist()}")
+        raise InvalidInputError(f"bounds must be finite numbers > 0, got {np.ravel(bounds).tolist()}")
     rows, designs = [], {}
     for i, b in enumerate(bs):
         try:

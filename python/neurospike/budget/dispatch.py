@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..errors import InvalidInputError
 from ..theory import gain_design
 from .search import rate_design
 
@@ -46,10 +47,10 @@ def design(a: Any, mu: Any = None, region: Any = None, ultimate_bound: Any = Non
     if minimize is None:
         return gain_design.design(a, mu, region, ultimate_bound, **options)
     if minimize not in MINIMIZE:
-        raise ValueError(f"minimize must be one of {', '.join(map(repr, MINIMIZE))}, got {minimize!r}")
+        raise InvalidInputError(f"minimize must be one of {', '.join(map(repr, MINIMIZE))}, got {minimize!r}")
     if mu is not None or region is not None:
-        raise ValueError("design(plant, ultimate_bound=b, minimize='spike_rate') takes no mu or region: "
+        raise InvalidInputError("design(plant, ultimate_bound=b, minimize='spike_rate') takes no mu or region: "
                          "the leak is searched (leaks=) and initial_state= gives the states")
     if ultimate_bound is None:
-        raise ValueError("minimize='spike_rate' needs ultimate_bound=")
+        raise InvalidInputError("minimize='spike_rate' needs ultimate_bound=")
     return rate_design(a, ultimate_bound, **options)

@@ -14,6 +14,7 @@ from typing import Any, Optional
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from ..neurons import NeuronPair
 from ..plant import Plant, as_plant
 from ..signals import PiecewiseLinear
@@ -63,7 +64,7 @@ def pairs_of(p: Problem, scale: float, leak: float, threshold: float) -> tuple[N
 
 def _default_gain(plant: Plant) -> np.ndarray:
     if np.linalg.matrix_rank(plant.C) < plant.nstates:
-        raise ValueError("without gain=, the design starts from an LQR state feedback, which needs every state "
+        raise InvalidInputError("without gain=, the design starts from an LQR state feedback, which needs every state "
                          "measured (C of full column rank); give gain=K (e.g. from control.place)")
     import control
 
@@ -77,13 +78,13 @@ def _signal(value: Any, channels: int, name: str, t_final: float, step: float, s
         return None, None
     if isinstance(value, PiecewiseLinear):
         if value.channels not in (1, channels):
-            raise ValueError(f"{name} has {value.channels} channel(s), the plant needs {channels}")
+            raise InvalidInputError(f"{name} has {value.channels} channel(s), the plant needs {channels}")
         if value.channels == 1 and channels > 1:
             value = PiecewiseLinear(value.times, np.repeat(value.values, channels, axis=1), value.after)
         return value, signal_bound(value, channels, name)
     amp = finite_real(value, name)
     if not amp >= 0:
-        raise ValueError(f"{name} must be a bound >= 0 or a neurospike.PiecewiseLinear, got {value!r}")
+        raise InvalidInputError(f"{name} must be a bound >= 0 or a neurospike.PiecewiseLinear, got {value!r}")
     sig = PiecewiseLinear.uniform_random(t_final=t_final, step=step, amplitude=amp, channels=channels,
                                          seed=[seed, stream])
     return sig, np.full(channels, amp)
@@ -104,7 +105,7 @@ def problem(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_state:
     plant = as_plant(plant)
     b = finite_real(ultimate_bound, "ultimate_bound")
     if not b > 0:
-        raise ValueError(f"ultimate_bound must be > 0, got {b}")
+        raise InvalidInputError(f"ultimate_bound must be > 0, got {b}")
     K = _default_gain(plant) if gain is None else gain
     base = design_from_gain(plant, K, threshold=1.0, leak=0.0, negative=negative)
     aug = base.plant
@@ -112,11 +113,11 @@ def problem(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_state:
     n = plant.nstates
     X0 = (np.full((1, n), b) if initial_state is None else np.atleast_2d(np.asarray(initial_state, dtype=float)))
     if X0.ndim != 2 or X0.shape[1] != n or not np.all(np.isfinite(X0)) or X0.shape[0] == 0:
-        raise ValueError(f"initial_state must be {n} finite numbers, or rows of them (a region's samples), "
+        raise InvalidInputError(f"initial_state must be {n} finite numbers, or rows of them (a region's samples), "
                          f"got shape {np.shape(initial_state)}")
     spread = finite_real(spread, "spread")
     if not 0 <= spread < 1:
-        raise ValueError(f"spread must be in [0, 1), got {spread}")
+        raise InvalidInputError(f"spread must be in [0, 1), got {spread}")
     factors = [1.0] if spread == 0 else [1.0, 1.0 - spread, 1.0 + spread]
     runs = np.vstack([f * X0 for f in factors])
     A_cl = base.analog.A_cl
@@ -124,18 +125,18 @@ def problem(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_state:
     omega = float(np.max(np.abs(np.linalg.eigvals(A_cl))))
     T = 40.0 / -abscissa if t_final is None else finite_real(t_final, "t_final")
     if not (T > 0 and math.isfinite(T)):
-        raise ValueError(f"t_final must be finite and > 0, got {T}")
+        raise InvalidInputError(f"t_final must be finite and > 0, got {T}")
     t0 = 0.5 * T if window_start is None else finite_real(window_start, "window_start")
     if not 0 <= t0 < T:
-        raise ValueError(f"window_start must be in [0, t_final = {T:g}), got {t0}")
+        raise InvalidInputError(f"window_start must be in [0, t_final = {T:g}), got {t0}")
     step = finite_real(signal_step, "signal_step")
     if not step > 0:
-        raise ValueError(f"signal_step must be > 0, got {step}")
+        raise InvalidInputError(f"signal_step must be > 0, got {step}")
     E = None
     if disturbance is not None:
         E = plant.B if disturbance_matrix is None else np.asarray(disturbance_matrix, dtype=float).reshape(n, -1)
     elif disturbance_matrix is not None:
-        raise ValueError("disturbance_matrix given without a disturbance")
+        raise InvalidInputError("disturbance_matrix given without a disturbance")
     v, vbar = _signal(disturbance, 0 if E is None else E.shape[1], "disturbance", T, step, int(seed), 0)
     w, wbar = _signal(noise, plant.noutputs, "noise", T, step, int(seed), 1)
     if w is not None and aug.noutputs > plant.noutputs:

@@ -49,7 +49,7 @@ import numpy as np
 import pandas as pd
 
 from .. import engine
-from ..errors import InfeasibleDesignError
+from ..errors import InfeasibleDesignError, InvalidInputError
 from ..arc import spike_rates
 from ..neurons import NeuronPair
 from ..plant import Plant
@@ -274,13 +274,13 @@ def rate_design(plant: Any, ultimate_bound: Any, *, gain: Any = None, initial_st
 
     p = ask(t_final)
     if int(rounds) < 1:
-        raise ValueError(f"rounds must be >= 1, got {rounds}")
+        raise InvalidInputError(f"rounds must be >= 1, got {rounds}")
     th = Thresholds(p)
     first_scales = _SCALES if scales is None else np.ravel(np.asarray(scales, dtype=float))
     first_nus = [0.0] + list(_LEAKS) if leaks is None else [float(v) for v in np.ravel(leaks)]
     if (any(not (v >= 0 and math.isfinite(v)) for v in first_nus) or first_scales.size == 0
             or not np.all(np.isfinite(first_scales) & (first_scales > 0))):
-        raise ValueError("scales must be finite and > 0, leaks finite and >= 0")
+        raise InvalidInputError("scales must be finite and > 0, leaks finite and >= 0")
     # the first round's spacings (ratio of neighbours); each later round halves them (in log)
     width = _spacing(list(first_scales))
     step = _spacing([v for v in first_nus if v > 0])

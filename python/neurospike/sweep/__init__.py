@@ -114,7 +114,7 @@ import numpy as np
 import pandas as pd
 
 from ..engine import Termination, flow_method
-from ..errors import keyboard_interrupt
+from ..errors import InvalidInputError, keyboard_interrupt
 from ..progress import progress_bar
 from ..validation import finite_real, non_negative_int, positive_int
 from .base import SweepBase, as_base
@@ -320,7 +320,7 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
     if rho is not None:
         rho = finite_real(rho, "rho")
         if not 0 < rho < 1:
-            raise ValueError(f"rho must be in (0, 1), got {rho}")
+            raise InvalidInputError(f"rho must be in (0, 1), got {rho}")
     if workers is not None:
         workers = non_negative_int(workers, "workers")
     flow = flow_method(flow)
@@ -330,9 +330,9 @@ def sweep(base: Any, grid: Any, *, workers: int | None = None, client: Any = Non
     R = len(next(iter(cols.values())))
     keep = sorted({int(k) for k in keep_events})
     if any(k < 0 or k >= R for k in keep):
-        raise ValueError(f"keep_events must be row positions in [0, {R}), got {list(keep_events)}")
+        raise InvalidInputError(f"keep_events must be row positions in [0, {R}), got {list(keep_events)}")
     if out is not None and keep:
-        raise ValueError("keep_events cannot be used with out= (spike trains are not written to the file)")
+        raise InvalidInputError("keep_events cannot be used with out= (spike trains are not written to the file)")
     sink = None if out is None else ParquetSink(out)
     resolve(b, names, {k: v[:1] for k, v in cols.items()})  # unknown names raise before any client starts
 

@@ -6,6 +6,7 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
+from ..errors import InvalidInputError
 from ..neurons import as_pairs
 from ..plant import as_plant
 from ..scenarios import Scenario
@@ -75,16 +76,16 @@ class SweepBase:
             if sig is None or isinstance(sig, PiecewiseLinear):
                 continue
             if not isinstance(sig, Mapping):
-                raise ValueError(f"{name} must be a dict of PiecewiseLinear.uniform_random arguments or a "
+                raise InvalidInputError(f"{name} must be a dict of PiecewiseLinear.uniform_random arguments or a "
                                  f"PiecewiseLinear, got {type(sig).__name__}")
             unknown = sorted(set(sig) - _SIGNAL_KEYS)
             if unknown or not {"step", "amplitude"} <= set(sig):
-                raise ValueError(f"{name}: a random signal needs 'step' and 'amplitude' (optional: seed, channels, "
+                raise InvalidInputError(f"{name}: a random signal needs 'step' and 'amplitude' (optional: seed, channels, "
                                  f"t_start, after, t_final), got keys {sorted(sig)}")
             object.__setattr__(self, name, dict(sig))
         if self.disturbance_matrix is not None:
             if self.disturbance is None:
-                raise ValueError("disturbance_matrix given without a disturbance")
+                raise InvalidInputError("disturbance_matrix given without a disturbance")
             object.__setattr__(self, "disturbance_matrix",
                                rows_matrix(self.disturbance_matrix, plant.nstates, "disturbance_matrix"))
 
@@ -106,4 +107,4 @@ def as_base(base: Any) -> SweepBase:
         return base
     if isinstance(base, Scenario):
         return SweepBase.from_scenario(base)
-    raise ValueError(f"base must be a SweepBase or a neurospike.scenarios.Scenario, got {type(base).__name__}")
+    raise InvalidInputError(f"base must be a SweepBase or a neurospike.scenarios.Scenario, got {type(base).__name__}")

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..errors import InvalidInputError
 from ..neurons import NeuronPair
 from ..plant import Plant
 from ..signals import PiecewiseLinear
@@ -101,27 +102,27 @@ def grid_columns(grid, b: SweepBase) -> tuple[list[str], dict[str, np.ndarray], 
     if isinstance(grid, pd.DataFrame):
         names = [str(c) if not isinstance(c, str) else c for c in grid.columns]
         if len(set(names)) != len(names):
-            raise ValueError(f"grid has repeated columns: {names}")
+            raise InvalidInputError(f"grid has repeated columns: {names}")
         if not names or len(grid) == 0:
-            raise ValueError("the grid is empty: no runs to make")
+            raise InvalidInputError("the grid is empty: no runs to make")
         cols = {nm: _numeric(grid[c].to_numpy(), nm) for nm, c in zip(names, grid.columns)}
         return names, cols, grid.index
     if isinstance(grid, Mapping):
         if not grid:
-            raise ValueError("the grid is empty: no runs to make")
+            raise InvalidInputError("the grid is empty: no runs to make")
         names = list(grid)
         values = []
         for nm in names:
             v = grid[nm]
             if isinstance(v, (str, bytes)):
-                raise ValueError(f"grid[{nm!r}] must be numbers, got {v!r}")
+                raise InvalidInputError(f"grid[{nm!r}] must be numbers, got {v!r}")
             arr = np.atleast_1d(np.asarray(v, dtype=object) if isinstance(v, (list, tuple)) else np.asarray(v))
             if arr.dtype != object and arr.dtype.kind not in "fiub":
                 arr = arr.astype(object)
             if arr.ndim != 1:
-                raise ValueError(f"grid[{nm!r}] must be a flat list of values, got shape {arr.shape}")
+                raise InvalidInputError(f"grid[{nm!r}] must be a flat list of values, got shape {arr.shape}")
             if arr.size == 0:
-                raise ValueError(f"grid[{nm!r}] is empty: no runs to make")
+                raise InvalidInputError(f"grid[{nm!r}] is empty: no runs to make")
             values.append(_numeric(arr, nm))
         shape = [v.size for v in values]
         total = int(np.prod(shape, dtype=np.int64))
@@ -131,25 +132,25 @@ def grid_columns(grid, b: SweepBase) -> tuple[list[str], dict[str, np.ndarray], 
     if isinstance(grid, Sequence) and not isinstance(grid, (str, bytes)):
         rows = list(grid)
         if not rows:
-            raise ValueError("the grid is empty: no runs to make")
+            raise InvalidInputError("the grid is empty: no runs to make")
         for i, r in enumerate(rows):
             if not isinstance(r, Mapping):
-                raise ValueError(f"grid rows must be dicts, row {i} is {type(r).__name__}")
+                raise InvalidInputError(f"grid rows must be dicts, row {i} is {type(r).__name__}")
         names = list(dict.fromkeys(k for r in rows for k in r))  # every key, in order of appearance
         if not names:
-            raise ValueError("the grid rows have no parameters")
+            raise InvalidInputError("the grid rows have no parameters")
         cols = {}
         for nm in names:
             if any(nm not in r for r in rows):
                 fill = _base_value(nm, b)
                 if fill is None:
                     i = next(i for i, r in enumerate(rows) if nm not in r)
-                    raise ValueError(f"grid row {i} has no {nm!r}, and the base has no single value of it to use")
+                    raise InvalidInputError(f"grid row {i} has no {nm!r}, and the base has no single value of it to use")
             else:
                 fill = None
             cols[nm] = _numeric(np.array([r.get(nm, fill) for r in rows], dtype=object), nm)
         return names, cols, range(len(rows))
-    raise ValueError(f"grid must be a mapping of names to values, a pandas DataFrame or a list of dicts, "
+    raise InvalidInputError(f"grid must be a mapping of names to values, a pandas DataFrame or a list of dicts, "
                      f"got {type(grid).__name__}")
 
 
@@ -157,7 +158,7 @@ def _base_value(name: str, b: SweepBase):
     """The base's value of a grid name, or None if it has none or several (or the name is unknown)."""
     pn = _parse_name(name, b)
     if pn is None:
-        raise ValueError(f"unknown sweep parameter {name!r}; valid names for this base: "
+        raise InvalidInputError(f"unknown sweep parameter {name!r}; valid names for this base: "
                          f"{', '.join(parameter_names(b))}")
     kind, _, det = pn
     if kind == "neuron":
@@ -190,14 +191,14 @@ def _numeric(arr: np.ndarray, name: str) -> np.ndarray:
     if arr.dtype == object or arr.dtype.kind == "b":
         for i, v in enumerate(arr.reshape(-1)):
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, (numbers.Real, np.floating, np.integer)):
-                raise ValueError(f"{name}: value {i} must be a real number, got {v!r}")
+                raise InvalidInputError(f"{name}: value {i} must be a real number, got {v!r}")
     elif arr.dtype.kind not in "fiu":
-        raise ValueError(f"{name}: values must be real numbers, got dtype {arr.dtype}")
+        raise InvalidInputError(f"{name}: values must be real numbers, got dtype {arr.dtype}")
     out = arr.astype(float).reshape(-1)
     bad = ~np.isfinite(out)
     if np.any(bad):
         i = int(np.argmax(bad))
-        raise ValueError(f"{name}: value {i} is not finite ({out[i]})")
+        raise InvalidInputError(f"{name}: value {i} is not finite ({out[i]})")
     return out
 
 
@@ -208,7 +209,7 @@ def resolve(b: SweepBase, names: list[str], cols: dict[str, np.ndarray]) -> dict
     for nm in names:
         pn = _parse_name(nm, b)
         if pn is None:
-            raise ValueError(f"unknown sweep parameter {nm!r}; valid names for this base: "
+            raise InvalidInputError(f"unknown sweep parameter {nm!r}; valid names for this base: "
                              f"{', '.join(parameter_names(b))}")
         parsed[nm] = pn
     R = len(next(iter(cols.values())))
@@ -240,7 +241,7 @@ def resolve(b: SweepBase, names: list[str], cols: dict[str, np.ndarray]) -> dict
             window = v.copy()
         elif kind == "seed":
             if np.any(v != np.floor(v)) or np.any(v < 0) or np.any(v >= 2**63):
-                raise ValueError("seed: values must be non-negative integers")
+                raise InvalidInputError("seed: values must be non-negative integers")
             seed = v.astype(np.int64)
         elif kind == "signal":
             sig_over[det] = v
@@ -340,7 +341,7 @@ def pairs_of_spec(spec: dict) -> list[NeuronPair]:
                                     delta=tuple(spec["delta"][k]), output=int(spec["output"][k]),
                                     input=int(spec["input"][k])))
         except ValueError as e:
-            raise ValueError(f"pair {k}: {e}") from None
+            raise InvalidInputError(f"pair {k}: {e}") from None
     return pairs
 
 

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from .. import engine
+from ..errors import InvalidInputError
 from ..plant import Plant
 from ..simulation import check_model
 from .grid import build_signal, pairs_of_spec
@@ -92,9 +93,9 @@ def connect_client(client: Any) -> tuple[Any, bool]:
         try:
             return Client(client, timeout="10s"), True
         except (OSError, TimeoutError) as e:
-            raise ValueError(f"cannot connect to the Dask scheduler at {client!r}: {e}") from None
+            raise InvalidInputError(f"cannot connect to the Dask scheduler at {client!r}: {e}") from None
     if not hasattr(client, "map") or not hasattr(client, "gather"):
-        raise ValueError(f"client must be a dask.distributed.Client, 'local' or a scheduler address, "
+        raise InvalidInputError(f"client must be a dask.distributed.Client, 'local' or a scheduler address, "
                          f"got {type(client).__name__}")
     return client, False
 

@@ -7,6 +7,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ..errors import InvalidInputError
+
 __all__ = ["ParquetSink", "SweepOutput"]
 
 
@@ -38,7 +40,7 @@ class ParquetSink:
             import pyarrow  # noqa: F401
             import pyarrow.parquet  # noqa: F401
         except ImportError:
-            raise ValueError("out=: writing Parquet needs pyarrow (pip install pyarrow)") from None
+            raise InvalidInputError("out=: writing Parquet needs pyarrow (pip install pyarrow)") from None
         self.path = Path(path)
         self.rows = 0
         self.terminations: dict[str, int] = {}

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..arc import hybrid_arc, ultimate_bound
 from ..arc_sampling import SamplingOptions, sample_arc
+from ..errors import InvalidInputError
 from .figure_large import MAX_LINES, draw_large_plant
 
 __all__ = ["plot_run"]
@@ -90,16 +91,16 @@ def plot_run(
 
     results = _as_results(result)
     if not results:
-        raise ValueError("plot_run: no result to plot")
+        raise InvalidInputError("plot_run: no result to plot")
     if labels is not None and len(labels) != len(results):
-        raise ValueError(f"plot_run: {len(labels)} labels for {len(results)} results")
+        raise InvalidInputError(f"plot_run: {len(labels)} labels for {len(results)} results")
     colors = list(colors) if colors is not None else list(RUN_COLORS)
     t_end = max(float(r.t_end) for r in results)
     if zoom is None:
         zoom = (0.5 * float(results[0].t_final), t_end)
     z0, z1 = float(zoom[0]), float(zoom[1])
     if not z1 > z0:
-        raise ValueError(f"plot_run: zoom window must satisfy t0 < t1, got ({z0}, {z1})")
+        raise InvalidInputError(f"plot_run: zoom window must satisfy t0 < t1, got ({z0}, {z1})")
     zoom_note = ""
     if z0 >= t_end:  # the run stopped before the window: zoom on its second half instead
         z0, z1 = 0.5 * t_end, t_end

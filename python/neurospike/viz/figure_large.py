@@ -20,6 +20,7 @@ import numpy as np
 
 from ..arc import ultimate_bound
 from ..arc_sampling import SamplingOptions, sample_arc
+from ..errors import InvalidInputError
 
 __all__ = ["MAX_LINES", "draw_large_plant"]
 
@@ -62,7 +63,7 @@ def draw_large_plant(fig, results: Sequence[Any], window: tuple[float, float], t
 
     z0, z1 = window
     if states is not None and len(states) > MAX_LINES - 1:
-        raise ValueError(f"plot_run: at most {MAX_LINES - 1} states beside their norm, got {len(states)}")
+        raise InvalidInputError(f"plot_run: at most {MAX_LINES - 1} states beside their norm, got {len(states)}")
     gs = fig.add_gridspec(3, 2, width_ratios=[2.0, 1.0], height_ratios=[1.0, 1.0, 1.1])
     ax_y = fig.add_subplot(gs[0, 0])
     ax_x = fig.add_subplot(gs[1, 0], sharex=ax_y)
@@ -80,7 +81,7 @@ def draw_large_plant(fig, results: Sequence[Any], window: tuple[float, float], t
         plant = res.plant
         bad = [i for i in chosen if not 0 <= int(i) < plant.nstates]
         if bad:
-            raise ValueError(f"plot_run: states {bad} out of range for a plant with {plant.nstates} states")
+            raise InvalidInputError(f"plot_run: states {bad} out of range for a plant with {plant.nstates} states")
         rows = _rows(res, samples_per_flow)
         t = rows.time
         for ax, w in ((ax_y, (0.0, t_end)), (ax_yz, (z0, z1))):

@@ -60,6 +60,7 @@ import numpy as np
 from ..arc_sampling import (ArcRows, ArcSampler, SamplingOptions, SpikeBlock, as_pairs, record_sampler,
                             result_sampler, signal_breakpoints)
 from ..engine import FlowRecord
+from ..errors import InvalidInputError, InvalidTypeError
 from .rerun_layout import (NEURON_COLORS, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES, blueprint_layout,
                            default_blueprint, entity_parts, jump_window, lighten, pair_color, seconds_to_ns)
 
@@ -151,7 +152,7 @@ class RerunStreamer:
         import rerun as rr
 
         if not isinstance(recording, rr.RecordingStream):
-            raise TypeError(
+            raise InvalidTypeError(
                 f"recording must be a rerun.RecordingStream (never the global recording), got {type(recording).__name__}"
             )
         self.rec = recording
@@ -172,7 +173,7 @@ class RerunStreamer:
         self.inputs_used = sorted({int(p.input) for p in self.pairs})
         self.zoom = (0.5 * self.t_final, self.t_final) if zoom is None else (float(zoom[0]), float(zoom[1]))
         if timeline not in TIMELINES:
-            raise ValueError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
+            raise InvalidInputError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
         self.timeline = timeline
         self.zoom_jumps = None if zoom_jumps is None else (int(zoom_jumps[0]), int(zoom_jumps[1]))
         self._jumps_counted = [0, 0]  # spikes sent with t < t0, with t <= t1: the zoom window on `jump`
@@ -456,7 +457,7 @@ class RerunStreamer:
             return self._advance(sample, result.spikes, len(result.spikes),
                                  t_reached if np.isfinite(t_reached) else None, partial=partial)
         if spikes is None or flows is None or t_end is None:
-            raise TypeError("send_chunk needs a result, or spikes=, flows= and t_end=")
+            raise InvalidTypeError("send_chunk needs a result, or spikes=, flows= and t_end=")
         return self._send_run_chunk(spikes, flows, float(t_end))
 
     def _send_run_chunk(self, spikes: Any, flows: FlowRecord, t_end: float) -> int:
@@ -537,7 +538,7 @@ def log_to_rerun(
     number of rows of every state/output/potential entity.
     """
     if getattr(result, "recorded", True) is False:
-        raise ValueError("log_to_rerun needs the event log: simulate with record_events=True")
+        raise InvalidInputError("log_to_rerun needs the event log: simulate with record_events=True")
     streamer = RerunStreamer(
         recording,
         result.plant,

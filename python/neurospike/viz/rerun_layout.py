@@ -10,6 +10,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ..errors import InvalidInputError
+
 
 __all__ = ["application_id", "blueprint_layout", "default_blueprint", "entity_parts", "jump_window", "pair_color",
            "seconds_to_ns", "unique_parts", "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
@@ -188,12 +190,12 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
     import rerun.blueprint.encodings as rrbe
 
     if timeline not in TIMELINES:
-        raise ValueError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
+        raise InvalidInputError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
     inputs = sorted(set(range(ninputs) if inputs_used is None else inputs_used))
     if input_parts is None:
         input_parts = [str(i) for i in inputs]
     elif inputs_used is None or len(input_parts) != len(inputs_used):
-        raise ValueError(f"input_parts must name each of inputs_used, got {list(input_parts)} for {inputs_used}")
+        raise InvalidInputError(f"input_parts must name each of inputs_used, got {list(input_parts)} for {inputs_used}")
     else:  # in the order of `inputs`
         part_of = dict(zip((int(i) for i in inputs_used), input_parts))
         input_parts = [part_of[i] for i in inputs]

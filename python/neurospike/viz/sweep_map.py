@@ -11,6 +11,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..errors import InvalidInputError
+
 __all__ = ["plot_sweep_map"]
 
 _LABELS = {"alpha": "α (spike amplitude)", "mu": "μ (leak)", "delta": "Δ (threshold)", "a": "a (plant pole)",
@@ -116,20 +118,20 @@ def plot_sweep_map(df, x: str, y: str, metric: str = "ultimate_bound", path: str
 
     for name in (x, y, metric):
         if name not in df.columns:
-            raise ValueError(f"no column {name!r} in the sweep results (columns: {', '.join(map(str, df.columns))})")
+            raise InvalidInputError(f"no column {name!r} in the sweep results (columns: {', '.join(map(str, df.columns))})")
     if x == y:
-        raise ValueError("x and y must be different columns")
+        raise InvalidInputError("x and y must be different columns")
     if agg not in ("mean", "median", "max", "min"):
-        raise ValueError(f"agg must be mean, median, max or min, got {agg!r}")
+        raise InvalidInputError(f"agg must be mean, median, max or min, got {agg!r}")
     if len(df) == 0:
-        raise ValueError("no rows to plot")
+        raise InvalidInputError("no rows to plot")
     xv, yv = _values(df[x]), _values(df[y])
     try:
         mv = _values(df[metric])
     except (TypeError, ValueError):
-        raise ValueError(f"column {metric!r} is not numeric") from None
+        raise InvalidInputError(f"column {metric!r} is not numeric") from None
     if not (np.all(np.isfinite(xv)) and np.all(np.isfinite(yv))):
-        raise ValueError(f"columns {x!r} and {y!r} must be finite numbers")
+        raise InvalidInputError(f"columns {x!r} and {y!r} must be finite numbers")
     mv = np.where(np.isfinite(mv), mv, np.nan)  # inf (e.g. min_isi with < 2 spikes) is not plotted
     n_rows = len(df)
     div = _values(df["diverged"]) == 1 if "diverged" in df.columns else np.zeros(n_rows, bool)
@@ -169,7 +171,7 @@ def plot_sweep_map(df, x: str, y: str, metric: str = "ultimate_bound", path: str
     xl = _use_log(xs) if xlog is None else bool(xlog)
     yl = _use_log(ys) if ylog is None else bool(ylog)
     if (xl and np.any(xs <= 0)) or (yl and np.any(ys <= 0)):
-        raise ValueError("a log axis needs positive values")
+        raise InvalidInputError("a log axis needs positive values")
     xe, ye = _edges(xs, xl), _edges(ys, yl)
     fin = Z[np.isfinite(Z)]
     use_log = (fin.size > 0 and bool(np.all(fin > 0)) and fin.max() / fin.min() > 30.0) if log is None else bool(log)

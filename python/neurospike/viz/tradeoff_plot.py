@@ -12,6 +12,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..errors import InvalidInputError
+
 __all__ = ["plot_tradeoff"]
 
 
@@ -46,10 +48,10 @@ def plot_tradeoff(table: Any, path: str | os.PathLike | None = None, *,
 
     for col in ("certified_bound", "spike_rate", "spike_rate_bound", "feasible"):
         if col not in table.columns:
-            raise ValueError(f"the table has no column {col!r}: give the table of neurospike.tradeoff")
+            raise InvalidInputError(f"the table has no column {col!r}: give the table of neurospike.tradeoff")
     ok = table[table["feasible"].astype(bool)].sort_values("certified_bound")
     if ok.empty:
-        raise ValueError("the table has no feasible bound to draw")
+        raise InvalidInputError("the table has no feasible bound to draw")
     fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
