@@ -476,3 +476,39 @@ def test_design_tradeoff_table_plot_and_infeasible_exit_status(tmp_path, capsys)
 def test_design_bad_input_is_one_line_and_status_2(args, msg, capsys):
     rc, out, err = run_cli(args, capsys)
     assert rc == 2 and msg in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("where, error", [
+    # a plain ValueError deep in the Rerun logging: a bug, not the input's fault
+    ("neurospike.arc_sampling.ArcSampler.start", ValueError("operands could not be broadcast together")),
+    # a dependency whose API moved (Rerun 0.45 refused a keyword the layout passed)
+    ("rerun.RecordingStream.send_blueprint", TypeError("__init__() got an unexpected keyword argument 'play_state'")),
+])
+def test_an_internal_error_is_not_reported_as_bad_input(monkeypatch, capsys, tmp_path, where, error):
+    """Exit status 70 (EX_SOFTWARE) and one line that names the exception and asks for a report; 2 stays
+    for bad input, and NEUROSPIKE_DEBUG=1 lets the exception through with its traceback."""
+    from neurospike.cli.args import EXIT_INTERNAL, EXIT_USAGE
+
+    module, _, attr = where.rpartition(".")
+    owner_path, _, cls = module.rpartition(".")
+    owner = getattr(__import__(owner_path, fromlist=[cls]), cls)
+
+    def broken(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(owner, attr, broken)
+    monkeypatch.delenv("NEUROSPIKE_DEBUG", raising=False)
+    args = ["run", "paper", "--out", str(tmp_path / "paper.rrd"), "--no-progress"]
+    rc, out, err = run_cli(args, capsys)
+    assert rc == EXIT_INTERNAL == 70
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith("neurospike run: internal error: ") and f"{type(error).__name__}: {error}" in err
+    assert "report" in err and "NEUROSPIKE_DEBUG=1" in err
+    monkeypatch.setenv("NEUROSPIKE_DEBUG", "1")
+    with pytest.raises(type(error)) as raised:
+        main(args)
+    assert raised.value is error
+    # bad input is still status 2, the same command otherwise
+    monkeypatch.delenv("NEUROSPIKE_DEBUG")
+    rc, out, err = run_cli(["run", "paper", "--t-final", "-1"], capsys)
+    assert rc == EXIT_USAGE

@@ -10,9 +10,12 @@
     neurospike design SCENARIO --ultimate-bound B | --bounds B1,B2,... [--plot FIG.png]  (neurospike.cli.design)
 
 SCENARIO is a built-in name (``neurospike list``) or a TOML file (see :mod:`neurospike.scenarios`).
-User errors print one line on stderr and exit with status 2. ``run`` exits 4 when the run
-diverged (``DIVERGED``, ``STATE_BOUND``, ``NON_FINITE``) and 130 when Ctrl-C stopped it, every
-file it was writing valid up to the stop (docs/reference/cli.md has the table).
+Bad input (a bad argument, file or option: an :class:`~neurospike.errors.InvalidInputError`, or a
+file that cannot be opened) prints one line on stderr and exits with status 2. ``run`` exits 4 when
+the run diverged (``DIVERGED``, ``STATE_BOUND``, ``NON_FINITE``) and 130 when Ctrl-C stopped it, every
+file it was writing valid up to the stop. Any other exception is an internal error: one line asking to
+report it, status 70 (``EX_SOFTWARE``), the traceback with ``NEUROSPIKE_DEBUG=1`` (docs/reference/cli.md
+has the table).
 """
 
 from __future__ import annotations
@@ -22,8 +25,8 @@ import sys
 from typing import Any, Sequence
 
 
-from ..errors import CliError, InputFileError
-from .args import EXIT_USAGE, Parser, one_line
+from ..errors import CliError, InvalidInputError
+from .args import EXIT_INTERNAL, EXIT_USAGE, Parser, one_line
 
 __all__ = ["main", "build_parser", "summarize", "CliError"]
 
@@ -77,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     prog = f"neurospike {args.command}"
     try:
         return int(args.func(args) or 0)
-    except (CliError, InputFileError) as e:  # InputFileError: ScenarioError, SweepFileError
+    except InvalidInputError as e:  # CliError, ScenarioError, SweepFileError, every argument check
         print(f"{prog}: error: {one_line(e)}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # e.g. piped into `head`
@@ -89,11 +92,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as e:
         print(f"{prog}: error: {one_line(e.strerror or e)}{': ' + str(e.filename) if e.filename else ''}", file=sys.stderr)
         return EXIT_USAGE
-    except (ValueError, TypeError, RuntimeError) as e:  # invalid parameters rejected by the engine, sink failures
-        if os.environ.get("NEUROSPIKE_DEBUG"):
-            raise
-        print(f"{prog}: error: {one_line(e)}", file=sys.stderr)
-        return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # noqa: BLE001 - not bad input: a bug of neurospike or of what it runs on
+        if os.environ.get("NEUROSPIKE_DEBUG"):
+            raise
+        print(f"{prog}: internal error: {type(e).__name__}: {one_line(e)} (not a problem of the input: please "
+              f"report it with the command; NEUROSPIKE_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL

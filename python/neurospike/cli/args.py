@@ -6,9 +6,10 @@ import argparse
 import math
 from typing import Any, NoReturn
 
-__all__ = ["EXIT_USAGE", "Parser", "one_line", "nonneg_int", "pos_int", "pos_float", "unit_float", "real", "port"]
+__all__ = ["EXIT_USAGE", "EXIT_INTERNAL", "Parser", "one_line", "nonneg_int", "pos_int", "pos_float", "unit_float", "real", "port"]
 
-EXIT_USAGE = 2
+EXIT_USAGE = 2  # bad input: argparse, a TOML file, an InvalidInputError
+EXIT_INTERNAL = 70  # any other exception: a bug (sysexits.h's EX_SOFTWARE)
 
 
 class Parser(argparse.ArgumentParser):

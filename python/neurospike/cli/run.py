@@ -20,7 +20,7 @@ from rich.table import Table
 
 from .. import theory
 from ..arc import figures, ultimate_bound
-from ..errors import CliError
+from ..errors import CliError, InvalidInputError
 from ..progress import progress_bar
 from ..result import SimulationResult
 from ..scenarios import Scenario, builtin_scenarios, load_scenario
@@ -296,7 +296,7 @@ def _theorem_rows(sc: Scenario) -> list[tuple[str, str]]:
         return []
     try:
         g = theory.guarantee_for(sc.plant, sc.pairs, x0=float(abs(x0[0])))
-    except ValueError as e:
+    except InvalidInputError as e:  # NotApplicableError: outside the theorem
         return [("Theorem 1", one_line(e))]
     verdict = "conditions hold" if g.holds else "conditions fail: " + ", ".join(
         c.name for c in g.conditions if not c.holds)
@@ -326,7 +326,7 @@ def _cmd_guarantee(args: argparse.Namespace) -> int:
     try:
         report = theory.guarantee_for(sc.plant, sc.pairs, x0=float(abs(x0[0])) if x0.size == 1 else None)
         theorem_error = None
-    except ValueError as e:  # theory.NotApplicableError is a ValueError: not a scalar plant
+    except InvalidInputError as e:  # theory.NotApplicableError: not a scalar plant
         report, theorem_error = None, one_line(e)
     run = sc.simulate(record_events=True)
     # The run's own figures beside the guaranteed ones: a guarantee is only worth what it

@@ -24,7 +24,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from ..errors import CliError
+from ..errors import CliError, InvalidInputError
 from ..progress import progress_bar
 from ..sweep import load_sweep, local_client, sweep
 from ..viz import plot_sweep_map
@@ -96,7 +96,7 @@ def run_sweep(args) -> int:
     prog = "neurospike sweep"
     try:
         return _run(args)
-    except (CliError, ValueError, TypeError, OSError, ImportError) as e:
+    except (InvalidInputError, OSError, ImportError) as e:  # else an internal error: neurospike.cli.main says so
         if os.environ.get("NEUROSPIKE_DEBUG"):
             raise
         msg = e.strerror if isinstance(e, OSError) and e.strerror else e
