@@ -431,3 +431,58 @@ def test_application_id_names_the_layout():
     assert len({application_id("p", lay) for lay in [base, *changed]}) == 7
     assert application_id("q", base) != application_id("p", base)
     default_blueprint(**base)  # the layout is exactly default_blueprint's arguments
+
+
+def chain_plant(n: int = 40):
+    """n states in a chain: an unstable first state, kicked and measured, that drives n - 1 stable ones."""
+    A = -np.eye(n) + np.diag(np.full(n - 1, 0.8), -1)
+    A[0, 0] = 0.5
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    return ns.Plant(A, B, C)
+
+
+def _queries(path):
+    reader = rrc.RrdReader(str(path))
+    out = {}
+    for ch in reader.store(store=reader.blueprints()[0]).stream():
+        rb = ch.to_record_batch()
+        if "ViewContents:query" in rb.schema.names:
+            out[ch.entity_path.split("/")[2]] = [q for row in rb.column("ViewContents:query").to_pylist() if row
+                                                 for q in row]
+    return out
+
+
+def test_a_large_plant_opens_on_the_state_norm_and_a_few_states(tmp_path):
+    """40 states: every state is logged, with their norm max_i |x_i| at norm/x on the same rows; the
+    states plots (and their zoom) list the norm and the state the output reads, not 40 lines. With
+    states=[...] those are drawn instead; 16 states are still drawn one line each."""
+    res = ns.simulate(chain_plant(40), ns.NeuronPair(0.5, 0.5, 0.1), t_final=10.0,
+                      initial_state=np.linspace(1.0, -1.0, 40))
+    path = tmp_path / "chain40.rrd"
+    write_rrd(path, lambda rec: log_to_rerun(res, rec))
+    data, static = read_rrd(path)
+    assert {f"/x/{i}" for i in range(40)} <= set(data)
+    states = np.array([data[f"/x/{i}"]["value"] for i in range(40)])
+    norm = data["/norm/x"]
+    np.testing.assert_array_equal(norm["row"], data["/x/0"]["row"])
+    np.testing.assert_array_equal(norm["value"], np.abs(states).max(axis=0))
+    assert np.argmax(np.abs(states), axis=0).max() > 0  # the norm is not just |x_0|
+    assert static["/norm/x"]["SeriesLines:names"] == [["max |x_i| (40 states)"]]
+    drawn = [q for q in _queries(path).values() if "+ /norm/x" in q]
+    assert len(drawn) == 2  # the states plot and its steady-state zoom
+    assert all(sorted(q) == ["+ /norm/x", "+ /x/0"] for q in drawn)
+
+    chosen = tmp_path / "chosen.rrd"
+    write_rrd(chosen, lambda rec: log_to_rerun(res, rec, states=[39, 20]))
+    drawn = [q for q in _queries(chosen).values() if "+ /norm/x" in q]
+    assert drawn and all(sorted(q) == ["+ /norm/x", "+ /x/20", "+ /x/39"] for q in drawn)
+    with pytest.raises(ValueError, match="at most 5 states"):
+        write_rrd(tmp_path / "many.rrd", lambda rec: log_to_rerun(res, rec, states=range(6)))
+
+    small = ns.simulate(chain_plant(16), ns.NeuronPair(0.5, 0.5, 0.1), t_final=2.0, initial_state=np.ones(16))
+    write_rrd(tmp_path / "chain16.rrd", lambda rec: log_to_rerun(small, rec))
+    data16, _ = read_rrd(tmp_path / "chain16.rrd")
+    assert "/norm/x" not in data16 and not any("/norm/x" in " ".join(q) for q in _queries(tmp_path / "chain16.rrd").values())

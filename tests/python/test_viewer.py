@@ -100,6 +100,28 @@ def test_named_plant_is_drawn_under_its_entity_paths(tmp_path):
     assert near(sp, PAIR_COLORS[0]) > 200 and near(sp, PAIR_COLORS[1]) > 200  # pair 0 gold, pair 1 magenta
 
 
+def test_a_large_plant_is_drawn_as_its_norm_and_a_few_states(tmp_path):
+    """40 states: the states plot shows the norm max_i |x_i| (near white) and the one state the output
+    reads (blue), not 40 lines: none of the other state colours is in it, though every state is logged."""
+    from test_rerun import chain_plant
+
+    from neurospike.viz.rerun_layout import NORM_COLOR
+
+    res = ns.simulate(chain_plant(40), ns.NeuronPair(0.5, 0.5, 0.1), t_final=10.0,
+                      initial_state=np.linspace(1.0, -1.0, 40))
+    write_rrd(tmp_path / "chain40.rrd", lambda rec: ns.log_to_rerun(res, rec))
+    with headless_viewer(tmp_path) as viewer:
+        st = viewer.load(tmp_path / "chain40.rrd", {"jump": len(res.spikes), "time": round(res.t_end * 1e9)})
+        assert all(not v.reports for v in st.views), [v.reports for v in st.views]
+        assert any(v.name == "States: max |x_i| and 1 of 40" for v in st.views), [v.name for v in st.views]
+        img = viewer.screenshot(tmp_path / "chain40.png")
+    h, w = img.shape[:2]
+    states = img[int(0.04 * h):int(0.25 * h), :int(0.58 * w)]
+    assert near(states, NORM_COLOR, tol=12) > 300 and near(states, PALETTE[0]) > 300
+    others = PALETTE[1:-1]  # not the last, grey: the colour of the viewer's own frames
+    assert sum(near(states, c) for c in others) < 50, [near(states, c) for c in others]
+
+
 def test_a_second_run_of_one_scenario_opens_in_its_own_layout(tmp_path):
     """`neurospike run paper --t-final 100`, then `neurospike run paper` (20 s), both opened in one viewer:
     the 20 s run is drawn on its own 0-20 s axes, so its spikes reach the right half of the spike panel.

@@ -15,6 +15,7 @@ sampled hybrid arc)):
 
 =============================  ====================================================
 ``x/<i>``                      state i (SeriesLines, named as the plant's state i)
+``norm/x``                     with more than 16 states: max_i |x_i| (SeriesLines)
 ``y/<i>``                      measured output i, noise included (SeriesLines, named
                                as the plant's output i)
 ``u/<i>``                      spiking input i (named as the plant's): one point per spike at
@@ -40,7 +41,8 @@ Between jumps the flow is sampled exactly (``result.sample`` or the engine's sam
 :class:`SamplingOptions`; the breakpoints of piecewise-linear disturbance/noise are sampled too.
 The default blueprint (:func:`default_blueprint`) shows the states with a zoom on the steady
 state, the outputs, the spikes in a panel of their own (y range +-1.25 max alpha), the potentials
-with their thresholds and the spike log. It opens on the ``time`` timeline, or on ``jump`` with
+with their thresholds and the spike log; the states of a plant of more than 16 as ``ns.plot_run`` draws
+them, the norm ``norm/x`` and a few chosen states. It opens on the ``time`` timeline, or on ``jump`` with
 ``timeline="jump"`` (``neurospike run --timeline jump``); the zoom shows the steady-state window on
 both: t in [t0, t1] on ``time``, the jumps of the spikes in that window on ``jump``.
 
@@ -61,8 +63,9 @@ from ..arc_sampling import (ArcRows, ArcSampler, SamplingOptions, SpikeBlock, as
                             result_sampler, signal_breakpoints)
 from ..engine import FlowRecord
 from ..errors import InvalidInputError, InvalidTypeError
-from .rerun_layout import (NEURON_COLORS, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES, blueprint_layout,
-                           default_blueprint, entity_parts, jump_window, lighten, pair_color, seconds_to_ns)
+from .rerun_layout import (NEURON_COLORS, NORM_COLOR, NORM_ENTITY, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES,
+                           blueprint_layout, default_blueprint, entity_parts, jump_window, lighten, pair_color,
+                           seconds_to_ns, shown_states)
 
 __all__ = ["RerunStreamer", "log_to_rerun", "default_blueprint", "seconds_to_ns", "jump_window", "flush_recording",
            "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
@@ -115,6 +118,9 @@ class RerunStreamer:
     Optional ``disturbance`` / ``noise`` (:class:`~neurospike.PiecewiseLinear`) are logged as ``v/<c>``
     and ``w/<i>`` on the same rows.
 
+    ``states`` (indices, at most 5) are the states a plant of more than 16 is drawn with beside their norm
+    (:func:`~neurospike.viz.rerun_layout.shown_states`).
+
     ``timeline`` is the timeline the blueprint opens on; ``zoom_jumps`` the zoom window on ``jump``
     (when the spikes are known up front, as in :func:`log_to_rerun`); otherwise it is counted while
     the spikes stream and the blueprint is sent again, with it, by :meth:`finish`.
@@ -148,6 +154,7 @@ class RerunStreamer:
         flush_interval: float = 0.5,
         max_rows: int | None = 1_000_000,
         stats: dict | None = None,
+        states: Sequence[int] | None = None,
     ) -> None:
         import rerun as rr
 
@@ -181,7 +188,8 @@ class RerunStreamer:
         self.amax = max(max(abs(float(a)) for p in self.pairs for a in p.alpha), 1e-300)
         # what the blueprint is made of (and what a recording's application id names: application_id)
         self.layout = blueprint_layout(plant, self.pairs, t_final=self.t_final, zoom=self.zoom, timeline=timeline,
-                                       signals=disturbance is not None or noise is not None)
+                                       signals=disturbance is not None or noise is not None, states=states)
+        self.shown = shown_states(plant, states)  # None: every state is drawn, no norm is logged
         parts = entity_parts(plant)  # the entity paths x/<part>, u/<part>, y/<part>: the names where given
         self._x = [f"x/{q}" for q in parts["x"]]
         self._y = [f"y/{q}" for q in parts["y"]]
@@ -217,9 +225,14 @@ class RerunStreamer:
         rec = self.rec
         npal = len(PALETTE)
         xl, ul, yl = self._labels()
+        # the states drawn beside the norm of a large plant take the first colours, so that they differ
+        colour = {i: q for q, i in enumerate(self.shown or [])}
         for i in range(self.n):
-            rec.log(self._x[i], rr.SeriesLines(colors=[PALETTE[i % npal]], names=[xl[i]], widths=[2.0],
+            rec.log(self._x[i], rr.SeriesLines(colors=[PALETTE[colour.get(i, i) % npal]], names=[xl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
+        if self.shown is not None:
+            rec.log(NORM_ENTITY, rr.SeriesLines(colors=[NORM_COLOR], names=[f"max |x_i| ({self.n} states)"],
+                                                widths=[2.0], aggregation_policy="MinMax"), static=True)
         for i in range(self.p):
             rec.log(self._y[i], rr.SeriesLines(colors=[PALETTE[i % npal]], names=[yl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
@@ -298,6 +311,8 @@ class RerunStreamer:
         t, j, r = rows.time, rows.jump, rows.row
         for i in range(self.n):
             self._send_series(self._x[i], t, j, r, rows.states[i])
+        if self.shown is not None:
+            self._send_series(NORM_ENTITY, t, j, r, np.abs(rows.states).max(axis=0))
         for i in range(self.p):
             self._send_series(self._y[i], t, j, r, rows.outputs[i])
         for k in range(self.K):
@@ -525,6 +540,7 @@ def log_to_rerun(
     text_log: bool = True,
     max_rows: int | None = 1_000_000,
     stats: dict | None = None,
+    states: Sequence[int] | None = None,
 ) -> RerunStreamer:
     """Log a finished simulation ``result`` to the Rerun ``recording`` (a :class:`rerun.RecordingStream`).
 
@@ -534,6 +550,8 @@ def log_to_rerun(
     opens on (``time``, ``jump`` or ``row``).
     ``max_rows`` bounds the rows of every series (None: unbounded): past half of it only the jump sides
     are logged, at the budget logging stops; see the streamer's ``degraded_at`` / ``truncated_at``.
+    A plant of more than 16 states opens on the norm ``max_i |x_i|`` (``norm/x``) and a few states: the
+    ``states`` asked for (at most 5 indices), else the one each output reads most; every state is logged.
     Returns the (finished) :class:`RerunStreamer`; its ``rows_sent`` is the
     number of rows of every state/output/potential entity.
     """
@@ -559,6 +577,7 @@ def log_to_rerun(
         text_log=text_log,
         max_rows=max_rows,
         stats=stats,
+        states=states,
     )
     streamer.finish(result)
     return streamer

@@ -14,7 +14,7 @@ from ..errors import InvalidInputError
 
 
 __all__ = ["application_id", "blueprint_layout", "default_blueprint", "entity_parts", "jump_window", "pair_color",
-           "seconds_to_ns", "unique_parts", "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
+           "seconds_to_ns", "shown_states", "unique_parts", "MAX_STATE_LINES", "NORM_ENTITY", "NORM_COLOR", "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
 
 TIMELINES = ("time", "jump", "row")
 
@@ -44,6 +44,11 @@ PAIR_COLORS: tuple[tuple[int, int, int], ...] = (
     (0, 229, 255),    # aqua
 )
 STEM_COLOR = (150, 150, 150)  # thin grey stems under the coloured spike points
+# A plant with more states than this is drawn as ns.plot_run draws a large plant: the norm max_i |x_i|
+# (logged at NORM_ENTITY) and a few chosen states; every state is still logged, for the user to add.
+MAX_STATE_LINES = 16
+NORM_ENTITY = "norm/x"
+NORM_COLOR = (235, 235, 235)  # near white on the viewer's dark background, apart from every state colour
 
 
 def unique_parts(parts: Sequence[str]) -> list[str]:
@@ -86,6 +91,32 @@ def entity_parts(plant: Any) -> dict[str, list[str]]:
     return out
 
 
+def shown_states(plant: Any, states: Sequence[int] | None = None) -> list[int] | None:
+    """The states the default layout draws beside the norm ``max_i |x_i|``, or None when it draws every one.
+
+    A plant of at most :data:`MAX_STATE_LINES` states is drawn whole. A larger one is drawn as
+    :func:`~neurospike.plot_run` draws it (:mod:`neurospike.viz.figure_large`): the norm and at most
+    ``MAX_LINES - 1`` states, those asked for with ``states`` (indices) or else the state each output
+    reads most (the largest ``|C[i, j]|`` of output i), in the order of the outputs.
+    """
+    from .figure_large import MAX_LINES
+
+    C = np.asarray(plant.C, float)
+    n = C.shape[1]
+    if states is None and n <= MAX_STATE_LINES:
+        return None
+    if states is not None:
+        chosen = [int(i) for i in states]
+        bad = [i for i in chosen if not 0 <= i < n]
+        if bad:
+            raise InvalidInputError(f"states {bad} out of range for a plant with {n} states")
+        if len(chosen) > MAX_LINES - 1:
+            raise InvalidInputError(f"at most {MAX_LINES - 1} states beside their norm, got {len(chosen)}")
+        return list(dict.fromkeys(chosen))
+    read = [int(np.argmax(np.abs(row))) for row in C if np.any(row)]
+    return list(dict.fromkeys(read))[:MAX_LINES - 1]
+
+
 def application_id(name: str, layout: Mapping[str, Any] | None = None) -> str:
     """The Rerun application id of a recording named ``name`` whose layout is ``layout``.
 
@@ -108,18 +139,21 @@ def application_id(name: str, layout: Mapping[str, Any] | None = None) -> str:
 
 
 def blueprint_layout(plant: Any, pairs: Sequence[Any], *, t_final: float, zoom: tuple[float, float] | None = None,
-                     timeline: str = "time", signals: bool = False) -> dict[str, Any]:
+                     timeline: str = "time", signals: bool = False, states: Sequence[int] | None = None
+                     ) -> dict[str, Any]:
     """The arguments of :func:`default_blueprint` for a run of ``plant`` (A, B, C) with ``pairs``
     (:class:`~neurospike.NeuronPair`) on [0, ``t_final``]: its shape, the inputs the pairs kick, the
     zoom window (default the second half of the run), the spike panel's range (``max |alpha|``), the
     timeline it opens on and whether a panel of signals is drawn; the entity-path parts of the inputs
-    used (:func:`entity_parts`: the plant's names where it has them). Known before the run, so that the
+    used (:func:`entity_parts`: the plant's names where it has them); for a large plant the parts of the
+    states drawn beside their norm (:func:`shown_states` of ``states``). Known before the run, so that the
     recording's :func:`application_id` can be chosen when it is created.
     """
     t_final = float(t_final)
     z = (0.5 * t_final, t_final) if zoom is None else (float(zoom[0]), float(zoom[1]))
     inputs_used = sorted({int(p.input) for p in pairs})
     parts = entity_parts(plant)
+    shown = shown_states(plant, states)
     return {
         "nstates": int(np.asarray(plant.A).shape[0]),
         "noutputs": int(np.asarray(plant.C).shape[0]),
@@ -127,6 +161,7 @@ def blueprint_layout(plant: Any, pairs: Sequence[Any], *, t_final: float, zoom: 
         "npairs": len(pairs),
         "inputs_used": inputs_used,
         "input_parts": [parts["u"][i] for i in inputs_used],
+        "state_parts": None if shown is None else [parts["x"][i] for i in shown],
         "signals": bool(signals),
         "zoom": z,
         "spike_range": max(max(abs(float(a)) for p in pairs for a in p.alpha), 1e-300),
@@ -169,7 +204,7 @@ def seconds_to_ns(t: Any) -> np.ndarray:
 
 
 def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *, inputs_used: Sequence[int] | None = None,
-                      input_parts: Sequence[str] | None = None, signals: bool = False, zoom: tuple[float, float] | None = None,
+                      input_parts: Sequence[str] | None = None, state_parts: Sequence[str] | None = None, signals: bool = False, zoom: tuple[float, float] | None = None,
                       zoom_jumps: tuple[int, int] | None = None, spike_range: float | None = None,
                       timeline: str = "time", t_final: float | None = None):
     """The default Rerun blueprint: states (and a zoom on ``zoom = (t0, t1)``, the steady state) |
@@ -177,7 +212,9 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
 
     ``zoom_jumps = (j0, j1)`` is the zoom window on the ``jump`` timeline (:func:`jump_window` of the
     spike times; without it the zoom shows the whole run there). ``input_parts`` are the entity-path parts
-    of the inputs in ``inputs_used`` (``u/<part>``, :func:`entity_parts`; default their indices). ``spike_range`` (``max |alpha|``) fixes
+    of the inputs in ``inputs_used`` (``u/<part>``, :func:`entity_parts`; default their indices).
+    ``state_parts`` (a large plant, :func:`shown_states`): the states plots draw the norm
+    :data:`NORM_ENTITY` and only these states (``x/<part>``), not every state line. ``spike_range`` (``max |alpha|``) fixes
     the y range of the spike panel to +-1.25 of it. ``timeline`` is the timeline the recording opens
     on (``time``, ``jump`` or ``row``). With ``signals`` a further plot shows the disturbance v and
     the measurement noise w. ``t_final`` makes every plot on ``time`` open on the whole run [0, t_final]
@@ -207,7 +244,14 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
     # cursor whenever the viewer follows the data (a live run, or a file once at its end), whatever
     # their view range.
     link = rrb.TimeAxis(link="Independent" if whole_run is not None else "LinkToGlobal", view_range=whole_run)
-    states: Any = rrb.TimeSeriesView(origin="/x", name="States x", axis_x=link, plot_legend=_legend(rrb, nstates))
+    if state_parts is None:
+        state_view: dict[str, Any] = dict(origin="/x", name="States x")
+        state_lines = nstates
+    else:  # the norm and a few states, as ns.plot_run draws a large plant; the others are a click away
+        state_view = dict(origin="/", contents=[f"+ /{NORM_ENTITY}", *(f"+ /x/{q}" for q in state_parts)],
+                          name=f"States: max |x_i| and {len(state_parts)} of {nstates}")
+        state_lines = 1 + len(state_parts)
+    states: Any = rrb.TimeSeriesView(**state_view, axis_x=link, plot_legend=_legend(rrb, state_lines))
     if zoom is not None:
         t0, t1 = float(zoom[0]), float(zoom[1])
         ranges = [rrb.VisibleTimeRange("time", start=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(t0))),
@@ -221,7 +265,7 @@ def default_blueprint(nstates: int, noutputs: int, ninputs: int, npairs: int, *,
         zoom_axis = rrb.TimeAxis(link="Independent", view_range=None if timeline != "time" else rrb.TimeRange(
             start=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(t0))),
             end=rrb.TimeRangeBoundary.absolute(nanos=int(seconds_to_ns(t1)))))
-        zoom_view = rrb.TimeSeriesView(origin="/x", name=title, axis_x=zoom_axis,
+        zoom_view = rrb.TimeSeriesView(**{**state_view, "name": title}, axis_x=zoom_axis,
                                        time_ranges=ranges, plot_legend=rrb.PlotLegend(visible=False))
         states = rrb.Horizontal(states, zoom_view, column_shares=[2.0, 1.0])
     outputs = rrb.TimeSeriesView(origin="/y", name="Outputs y", axis_x=link, plot_legend=_legend(rrb, noutputs))
