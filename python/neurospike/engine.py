@@ -18,6 +18,8 @@ import numpy as np
 import neurospike_cpp as _cpp
 from neurospike_cpp import BatchResult, Metrics, RandomSignal, System, Termination
 
+from .errors import InvalidInputError
+
 if TYPE_CHECKING:
     from .neurons import NeuronPair
     from .plant import Plant
@@ -196,9 +198,10 @@ _FLOW_NAMES = {m: name for name, m in _FLOW_METHODS.items()}
 
 
 def flow_method(name: Any) -> str:
-    """``name`` checked as one of the engine's flow methods (ValueError otherwise)."""
+    """``name`` checked as one of the engine's flow methods (:class:`~neurospike.errors.InvalidInputError`
+    otherwise)."""
     if not isinstance(name, str) or name not in _FLOW_METHODS:
-        raise ValueError(f"flow must be one of {sorted(_FLOW_METHODS)}, got {name!r}")
+        raise InvalidInputError(f"flow must be one of {sorted(_FLOW_METHODS)}, got {name!r}")
     return name
 
 
