@@ -94,10 +94,10 @@ def entity_parts(plant: Any) -> dict[str, list[str]]:
 def shown_states(plant: Any, states: Sequence[int] | None = None) -> list[int] | None:
     """The states the default layout draws beside the norm ``max_i |x_i|``, or None when it draws every one.
 
-    A plant of at most :data:`MAX_STATE_LINES` states is drawn whole. A larger one is drawn as
-    :func:`~neurospike.plot_run` draws it (:mod:`neurospike.viz.figure_large`): the norm and at most
-    ``MAX_LINES - 1`` states, those asked for with ``states`` (indices) or else the state each output
-    reads most (the largest ``|C[i, j]|`` of output i), in the order of the outputs.
+    A plant of at most :data:`MAX_STATE_LINES` states is drawn whole, unless ``states`` are asked for.
+    A larger one is drawn as :func:`~neurospike.plot_run` draws it (:mod:`neurospike.viz.figure_large`):
+    the norm and at most ``MAX_LINES - 1`` states, those asked for with ``states`` (indices) or else the
+    state each output reads most (the largest ``|C[i, j]|`` of output i), in the order of the outputs.
     """
     from .figure_large import MAX_LINES
 
