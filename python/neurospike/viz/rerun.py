@@ -15,7 +15,7 @@ sampled hybrid arc)):
 
 =============================  ====================================================
 ``x/<i>``                      state i (SeriesLines, named as the plant's state i)
-``norm/x``                     with more than 16 states: max_i |x_i| (SeriesLines)
+``norm/x``                     with more than 16 states: their norm ``max_i |x_i|`` (SeriesLines)
 ``y/<i>``                      measured output i, noise included (SeriesLines, named
                                as the plant's output i)
 ``u/<i>``                      spiking input i (named as the plant's): one point per spike at
