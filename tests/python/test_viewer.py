@@ -76,6 +76,52 @@ def test_headless_native_viewer_draws_spikes_and_pairs(tmp_path):
     assert near(sp2, NEURON_COLORS[1]) < 50  # with several pairs the spikes take the pair colours
 
 
+def test_named_plant_is_drawn_under_its_entity_paths(tmp_path):
+    """A plant named in python-control's way, with names Rerun must escape (a space, a slash): its series
+    sit at x/tank\\ level, u/pump\\ valve, ... and the layout's spike panel, which lists those paths,
+    draws the spikes of both pairs in their colours (a path the layout got wrong would leave it empty)."""
+    import control as ct
+
+    base = two_pair_run()
+    plant = ns.Plant(base.plant.A, base.plant.B, base.plant.C, states=["tank level", "a/b", "θ", "x[3]"],
+                     inputs=["pump valve", "heater/fan"], outputs=["level sensor", "thermometer"])
+    assert ns.as_plant(ct.ss(plant.A, plant.B, plant.C, 0, states=list(plant.state_labels),
+                             inputs=list(plant.input_labels), outputs=list(plant.output_labels))).named() == plant.named()
+    res = ns.simulate(plant, base.pairs, 10.0, [2.0, 0.0, 0.0, -1.0])
+    write_rrd(tmp_path / "named.rrd", lambda rec: ns.log_to_rerun(res, rec, zoom=(5.0, 10.0)))
+    entities = {ch.entity_path for ch in rrc.RrdReader(str(tmp_path / "named.rrd")).store().stream()}
+    assert {"/x/tank\\ level", "/u/pump\\ valve/pair/0", "/u/heater\\/fan/pair/1", "/u/heater\\/fan/stem"} <= entities
+    with headless_viewer(tmp_path) as viewer:
+        st = viewer.load(tmp_path / "named.rrd", {"jump": len(res.spikes)})
+        assert all(not v.reports for v in st.views), [v.reports for v in st.views]
+        img = viewer.screenshot(tmp_path / "named.png")
+    assert near(img, PALETTE[0]) > 2000  # the state and output lines
+    sp = spike_panel(img)
+    assert near(sp, PAIR_COLORS[0]) > 200 and near(sp, PAIR_COLORS[1]) > 200  # pair 0 gold, pair 1 magenta
+
+
+def test_a_large_plant_is_drawn_as_its_norm_and_a_few_states(tmp_path):
+    """40 states: the states plot shows the norm max_i |x_i| (near white) and the one state the output
+    reads (blue), not 40 lines: none of the other state colours is in it, though every state is logged."""
+    from test_rerun import chain_plant
+
+    from neurospike.viz.rerun_layout import NORM_COLOR
+
+    res = ns.simulate(chain_plant(40), ns.NeuronPair(0.5, 0.5, 0.1), t_final=10.0,
+                      initial_state=np.linspace(1.0, -1.0, 40))
+    write_rrd(tmp_path / "chain40.rrd", lambda rec: ns.log_to_rerun(res, rec))
+    with headless_viewer(tmp_path) as viewer:
+        st = viewer.load(tmp_path / "chain40.rrd", {"jump": len(res.spikes), "time": round(res.t_end * 1e9)})
+        assert all(not v.reports for v in st.views), [v.reports for v in st.views]
+        assert any(v.name == "States: max |x_i| and 1 of 40" for v in st.views), [v.name for v in st.views]
+        img = viewer.screenshot(tmp_path / "chain40.png")
+    h, w = img.shape[:2]
+    states = img[int(0.04 * h):int(0.25 * h), :int(0.58 * w)]
+    assert near(states, NORM_COLOR, tol=12) > 300 and near(states, PALETTE[0]) > 300
+    others = PALETTE[1:-1]  # not the last, grey: the colour of the viewer's own frames
+    assert sum(near(states, c) for c in others) < 50, [near(states, c) for c in others]
+
+
 def test_a_second_run_of_one_scenario_opens_in_its_own_layout(tmp_path):
     """`neurospike run paper --t-final 100`, then `neurospike run paper` (20 s), both opened in one viewer:
     the 20 s run is drawn on its own 0-20 s axes, so its spikes reach the right half of the spike panel.

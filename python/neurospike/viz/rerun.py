@@ -15,6 +15,7 @@ sampled hybrid arc)):
 
 =============================  ====================================================
 ``x/<i>``                      state i (SeriesLines, named as the plant's state i)
+``norm/x``                     with more than 16 states: their norm ``max_i |x_i|`` (SeriesLines)
 ``y/<i>``                      measured output i, noise included (SeriesLines, named
                                as the plant's output i)
 ``u/<i>``                      spiking input i (named as the plant's): one point per spike at
@@ -29,6 +30,10 @@ sampled hybrid arc)):
 ``spikes``                     one TextLog line per spike
 =============================  ====================================================
 
+``<i>`` is the index, or the plant's name of the state, input or output where it has one (python-control's
+``states=``, ``inputs=``, ``outputs=``), escaped by Rerun's ``escape_entity_path_part``: ``x/position``,
+``u/pump``, ``y/level\\ sensor`` (:func:`~neurospike.viz.rerun_layout.entity_parts`).
+
 Both sides of every jump are logged: the row before the jump has ``jump = j - 1``, the row after
 it ``jump = j``, both at the same ``time`` and in consecutive rows (a vertical segment in the plot).
 Simultaneous jumps share their middle sides, so every (t, j) of the hybrid arc appears exactly once.
@@ -36,7 +41,8 @@ Between jumps the flow is sampled exactly (``result.sample`` or the engine's sam
 :class:`SamplingOptions`; the breakpoints of piecewise-linear disturbance/noise are sampled too.
 The default blueprint (:func:`default_blueprint`) shows the states with a zoom on the steady
 state, the outputs, the spikes in a panel of their own (y range +-1.25 max alpha), the potentials
-with their thresholds and the spike log. It opens on the ``time`` timeline, or on ``jump`` with
+with their thresholds and the spike log; the states of a plant of more than 16 as ``ns.plot_run`` draws
+them, the norm ``norm/x`` and a few chosen states. It opens on the ``time`` timeline, or on ``jump`` with
 ``timeline="jump"`` (``neurospike run --timeline jump``); the zoom shows the steady-state window on
 both: t in [t0, t1] on ``time``, the jumps of the spikes in that window on ``jump``.
 
@@ -56,8 +62,10 @@ import numpy as np
 from ..arc_sampling import (ArcRows, ArcSampler, SamplingOptions, SpikeBlock, as_pairs, record_sampler,
                             result_sampler, signal_breakpoints)
 from ..engine import FlowRecord
-from .rerun_layout import (NEURON_COLORS, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES, blueprint_layout,
-                           default_blueprint, jump_window, lighten, pair_color, seconds_to_ns)
+from ..errors import InvalidInputError, InvalidTypeError
+from .rerun_layout import (NEURON_COLORS, NORM_COLOR, NORM_ENTITY, PAIR_COLORS, PALETTE, STEM_COLOR, TIMELINES,
+                           blueprint_layout, default_blueprint, entity_parts, jump_window, lighten, pair_color,
+                           seconds_to_ns, shown_states)
 
 __all__ = ["RerunStreamer", "log_to_rerun", "default_blueprint", "seconds_to_ns", "jump_window", "flush_recording",
            "PALETTE", "NEURON_COLORS", "PAIR_COLORS", "STEM_COLOR", "TIMELINES"]
@@ -110,6 +118,9 @@ class RerunStreamer:
     Optional ``disturbance`` / ``noise`` (:class:`~neurospike.PiecewiseLinear`) are logged as ``v/<c>``
     and ``w/<i>`` on the same rows.
 
+    ``states`` (indices, at most 5) are the states a plant of more than 16 is drawn with beside their norm
+    (:func:`~neurospike.viz.rerun_layout.shown_states`).
+
     ``timeline`` is the timeline the blueprint opens on; ``zoom_jumps`` the zoom window on ``jump``
     (when the spikes are known up front, as in :func:`log_to_rerun`); otherwise it is counted while
     the spikes stream and the blueprint is sent again, with it, by :meth:`finish`.
@@ -143,11 +154,12 @@ class RerunStreamer:
         flush_interval: float = 0.5,
         max_rows: int | None = 1_000_000,
         stats: dict | None = None,
+        states: Sequence[int] | None = None,
     ) -> None:
         import rerun as rr
 
         if not isinstance(recording, rr.RecordingStream):
-            raise TypeError(
+            raise InvalidTypeError(
                 f"recording must be a rerun.RecordingStream (never the global recording), got {type(recording).__name__}"
             )
         self.rec = recording
@@ -168,7 +180,7 @@ class RerunStreamer:
         self.inputs_used = sorted({int(p.input) for p in self.pairs})
         self.zoom = (0.5 * self.t_final, self.t_final) if zoom is None else (float(zoom[0]), float(zoom[1]))
         if timeline not in TIMELINES:
-            raise ValueError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
+            raise InvalidInputError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
         self.timeline = timeline
         self.zoom_jumps = None if zoom_jumps is None else (int(zoom_jumps[0]), int(zoom_jumps[1]))
         self._jumps_counted = [0, 0]  # spikes sent with t < t0, with t <= t1: the zoom window on `jump`
@@ -176,7 +188,12 @@ class RerunStreamer:
         self.amax = max(max(abs(float(a)) for p in self.pairs for a in p.alpha), 1e-300)
         # what the blueprint is made of (and what a recording's application id names: application_id)
         self.layout = blueprint_layout(plant, self.pairs, t_final=self.t_final, zoom=self.zoom, timeline=timeline,
-                                       signals=disturbance is not None or noise is not None)
+                                       signals=disturbance is not None or noise is not None, states=states)
+        self.shown = shown_states(plant, states)  # None: every state is drawn, no norm is logged
+        parts = entity_parts(plant)  # the entity paths x/<part>, u/<part>, y/<part>: the names where given
+        self._x = [f"x/{q}" for q in parts["x"]]
+        self._y = [f"y/{q}" for q in parts["y"]]
+        self._u = {i: f"u/{parts['u'][i]}" for i in range(self.m)}
         self.viewer_lost: str | None = None
         self._arc = ArcSampler(plant, self.pairs, t_final=self.t_final, initial_state=initial_state,
                                initial_potentials=initial_potentials, sampling=self.sampling,
@@ -208,21 +225,26 @@ class RerunStreamer:
         rec = self.rec
         npal = len(PALETTE)
         xl, ul, yl = self._labels()
+        # the states drawn beside the norm of a large plant take the first colours, so that they differ
+        colour = {i: q for q, i in enumerate(self.shown or [])}
         for i in range(self.n):
-            rec.log(f"x/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[xl[i]], widths=[2.0],
+            rec.log(self._x[i], rr.SeriesLines(colors=[PALETTE[colour.get(i, i) % npal]], names=[xl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
+        if self.shown is not None:
+            rec.log(NORM_ENTITY, rr.SeriesLines(colors=[NORM_COLOR], names=[f"max |x_i| ({self.n} states)"],
+                                                widths=[2.0], aggregation_policy="MinMax"), static=True)
         for i in range(self.p):
-            rec.log(f"y/{i}", rr.SeriesLines(colors=[PALETTE[i % npal]], names=[yl[i]], widths=[2.0],
+            rec.log(self._y[i], rr.SeriesLines(colors=[PALETTE[i % npal]], names=[yl[i]], widths=[2.0],
                                              aggregation_policy="MinMax"), static=True)
         for i in self.inputs_used:
             # colours and marker sizes of the spike points are sent per spike (neuron colour, size ~ |u|)
-            rec.log(f"u/{i}", rr.SeriesPoints(names=[f"{ul[i]} spikes"], markers=["circle"]), static=True)
+            rec.log(self._u[i], rr.SeriesPoints(names=[f"{ul[i]} spikes"], markers=["circle"]), static=True)
             # stems: no aggregation, so the (t,0) -> (t,u) -> (t,0) order is kept when zoomed out
-            rec.log(f"u/{i}/stem", rr.SeriesLines(colors=[STEM_COLOR], names=[ul[i]], widths=[1.0],
+            rec.log(f"{self._u[i]}/stem", rr.SeriesLines(colors=[STEM_COLOR], names=[ul[i]], widths=[1.0],
                                                   aggregation_policy="Off"), static=True)
             if self.K > 1:  # one series per pair: its colour and its legend entry
                 for k in self._pairs_on(i):
-                    rec.log(f"u/{i}/pair/{k}", rr.SeriesPoints(names=[f"pair {k}" + (f" → {ul[i]}" if self.m > 1 else "")],
+                    rec.log(f"{self._u[i]}/pair/{k}", rr.SeriesPoints(names=[f"pair {k}" + (f" → {ul[i]}" if self.m > 1 else "")],
                                                                markers=["circle"]), static=True)
         for k in range(self.K):
             for nrn in (1, 2):
@@ -288,9 +310,11 @@ class RerunStreamer:
             return
         t, j, r = rows.time, rows.jump, rows.row
         for i in range(self.n):
-            self._send_series(f"x/{i}", t, j, r, rows.states[i])
+            self._send_series(self._x[i], t, j, r, rows.states[i])
+        if self.shown is not None:
+            self._send_series(NORM_ENTITY, t, j, r, np.abs(rows.states).max(axis=0))
         for i in range(self.p):
-            self._send_series(f"y/{i}", t, j, r, rows.outputs[i])
+            self._send_series(self._y[i], t, j, r, rows.outputs[i])
         for k in range(self.K):
             for nrn in (1, 2):
                 self._send_series(f"xi/{k}/{nrn}", t, j, r, rows.potentials[k, nrn - 1])
@@ -324,19 +348,19 @@ class RerunStreamer:
             colors = np.array([NEURON_COLORS[int(q)] for q in neuron[sel]], np.uint8).reshape(-1, 3)
             sizes = (2.0 + 3.0 * np.abs(u[sel]) / amax).astype(np.float32)
             self.rec.send_columns(
-                f"u/{i}", indexes=self._indexes(ts[sel], jj[sel], rr_[sel]),
+                self._u[i], indexes=self._indexes(ts[sel], jj[sel], rr_[sel]),
                 columns=[*rr.Scalars.columns(scalars=u[sel]), *rr.SeriesPoints.columns(colors=colors, marker_sizes=sizes)],
             )
             # stems (t, 0) -> (t, u) -> (t, 0)
             us = u[sel]
             v3 = np.stack([np.zeros_like(us), us, np.zeros_like(us)], axis=1).reshape(-1)
-            self._send_series(f"u/{i}/stem", np.repeat(ts[sel], 3), np.repeat(jj[sel], 3), np.repeat(rr_[sel], 3), v3)
+            self._send_series(f"{self._u[i]}/stem", np.repeat(ts[sel], 3), np.repeat(jj[sel], 3), np.repeat(rr_[sel], 3), v3)
             if self.K > 1:
                 for k in self._pairs_on(i):
                     sk = sel & (pair == k)
                     if sk.any():
                         self.rec.send_columns(
-                            f"u/{i}/pair/{k}", indexes=self._indexes(ts[sk], jj[sk], rr_[sk]),
+                            f"{self._u[i]}/pair/{k}", indexes=self._indexes(ts[sk], jj[sk], rr_[sk]),
                             columns=[*rr.Scalars.columns(scalars=u[sk]),
                                      *rr.SeriesPoints.columns(colors=np.array([pair_color(k)] * int(sk.sum()), np.uint8),
                                                               marker_sizes=(2.0 + 3.0 * np.abs(u[sk]) / amax
@@ -448,7 +472,7 @@ class RerunStreamer:
             return self._advance(sample, result.spikes, len(result.spikes),
                                  t_reached if np.isfinite(t_reached) else None, partial=partial)
         if spikes is None or flows is None or t_end is None:
-            raise TypeError("send_chunk needs a result, or spikes=, flows= and t_end=")
+            raise InvalidTypeError("send_chunk needs a result, or spikes=, flows= and t_end=")
         return self._send_run_chunk(spikes, flows, float(t_end))
 
     def _send_run_chunk(self, spikes: Any, flows: FlowRecord, t_end: float) -> int:
@@ -516,6 +540,7 @@ def log_to_rerun(
     text_log: bool = True,
     max_rows: int | None = 1_000_000,
     stats: dict | None = None,
+    states: Sequence[int] | None = None,
 ) -> RerunStreamer:
     """Log a finished simulation ``result`` to the Rerun ``recording`` (a :class:`rerun.RecordingStream`).
 
@@ -525,11 +550,13 @@ def log_to_rerun(
     opens on (``time``, ``jump`` or ``row``).
     ``max_rows`` bounds the rows of every series (None: unbounded): past half of it only the jump sides
     are logged, at the budget logging stops; see the streamer's ``degraded_at`` / ``truncated_at``.
+    A plant of more than 16 states opens on the norm ``max_i |x_i|`` (``norm/x``) and a few states: the
+    ``states`` asked for (at most 5 indices), else the one each output reads most; every state is logged.
     Returns the (finished) :class:`RerunStreamer`; its ``rows_sent`` is the
     number of rows of every state/output/potential entity.
     """
     if getattr(result, "recorded", True) is False:
-        raise ValueError("log_to_rerun needs the event log: simulate with record_events=True")
+        raise InvalidInputError("log_to_rerun needs the event log: simulate with record_events=True")
     streamer = RerunStreamer(
         recording,
         result.plant,
@@ -550,6 +577,7 @@ def log_to_rerun(
         text_log=text_log,
         max_rows=max_rows,
         stats=stats,
+        states=states,
     )
     streamer.finish(result)
     return streamer
