@@ -132,7 +132,7 @@ class FlowRecord:
         self.system, self._time, self._z, self._sign = system, time, z, sign
         self.flow = flow if isinstance(flow, str) else _FLOW_NAMES[flow]
         if self.flow not in _FLOW_METHODS or self.flow == "auto":
-            raise ValueError(f"a flow record's flow must be a method a run takes, got {flow!r}")
+            raise InvalidInputError(f"a flow record's flow must be a method a run takes, got {flow!r}")
 
     def __getstate__(self) -> tuple:
         return (self.system, self._time, self._z, self._sign, self.flow)
@@ -186,7 +186,7 @@ class FlowRecord:
             return records[0]
         flows = {r.flow for r in records}
         if len(flows) != 1:
-            raise ValueError(f"records of one run take one flow method, got {sorted(flows)}")
+            raise InvalidInputError(f"records of one run take one flow method, got {sorted(flows)}")
         return cls(records[0].system, np.concatenate([r._time for r in records]),
                    np.ascontiguousarray(np.concatenate([r._z for r in records], axis=0)),
                    np.ascontiguousarray(np.concatenate([r._sign for r in records], axis=0)), records[0].flow)

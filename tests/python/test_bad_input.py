@@ -941,3 +941,21 @@ def test_bad_input_types_are_the_builtins_too():
         cls = getattr(errors, name)
         if isinstance(cls, type):
             assert issubclass(cls, InvalidInputError), name
+
+
+def test_the_guarantees_refuse_bad_input_with_the_documented_type():
+    """ns.theory's argument checks raise InvalidInputError like the rest of the package, so that
+    the command line reports them as bad input (status 2), not as an internal error."""
+    plant = ns.Plant([[1.0]], [[1.0]], [[1.0]])
+    pair = ns.NeuronPair(alpha=0.5, mu=0.5, delta=0.1)
+    cases = [
+        (lambda: ns.theory.practical_bound(plant, pair, initial_state=[np.nan]), "initial_state"),
+        (lambda: ns.theory.practical_bound(plant, pair, disturbance=[-1.0], disturbance_matrix=[[1.0]]),
+         "disturbance"),
+        (lambda: ns.theory.rate_bound(ns.theory.practical_bound(plant, pair, initial_state=[1.0]), (2.0, 1.0)),
+         "window"),
+        (lambda: ns.design(plant, gain=[[1.0]]), "threshold"),
+    ]
+    for call, match in cases:
+        with pytest.raises(InvalidInputError, match=match):
+            call()

@@ -67,6 +67,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from ..neurons import as_pairs
 from ..plant import Plant, as_plant
 
@@ -130,7 +131,7 @@ class AnalogEquivalent:
     def G(self) -> np.ndarray:
         """``G[:, k] = g_k (A_cl + mu_k I) b_k``: ``eta' = A_cl eta + G s`` (symmetric pairs only)."""
         if not self.symmetric:
-            raise ValueError("G (the input matrix of s) exists only for symmetric gains and leaks; use G_xi")
+            raise InvalidInputError("G (the input matrix of s) exists only for symmetric gains and leaks; use G_xi")
         return self.G_xi[:, 0::2]
 
     def symmetric_system(self):
@@ -169,7 +170,7 @@ def analog_equivalent(plant, pairs) -> AnalogEquivalent:
     n, m = plant.nstates, len(pairs)
     for k, p in enumerate(pairs):
         if p.output >= plant.noutputs or p.input >= plant.ninputs:
-            raise ValueError(f"pairs[{k}] uses output {p.output} / input {p.input}, but the plant has "
+            raise InvalidInputError(f"pairs[{k}] uses output {p.output} / input {p.input}, but the plant has "
                              f"{plant.noutputs} output(s) and {plant.ninputs} input(s)")
     g = np.array([[p.alpha[0] / p.delta[0], p.alpha[1] / p.delta[1]] for p in pairs])
     mu = np.array([p.mu for p in pairs], dtype=float)

@@ -20,6 +20,7 @@ from typing import Any, Optional
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from ..signals import PiecewiseLinear
 
 __all__ = ["BoundCheck", "check_run", "dense_arc"]
@@ -172,7 +173,7 @@ def check_run(b, result, *, steady_from: Optional[float] = None, spacing: Option
     (``PracticalBound.check`` sees to it). ``steady_from`` overrides the settling time.
     """
     if not result.recorded:
-        raise ValueError("checking a run needs its event log; simulate with record_events=True")
+        raise InvalidInputError("checking a run needs its event log; simulate with record_events=True")
     n, m = b.analog.A_cl.shape[0], len(b.analog.pairs)
     T = b.settling_time if steady_from is None else float(steady_from)
     t_end = float(result.t_end)

@@ -36,10 +36,9 @@ test and ``(I - Gamma)^{-1}`` likewise; the double printed is rounded outwards, 
 (``rigorous=True``). When Arb cannot isolate the eigenvalues of a decoupled block of ``A_cl``
 (a repeated one within it), the same integrals of its floating-point modes are taken, or if it
 is defective or ill-conditioned :mod:`neurospike.theory.l1`'s march, and the result says so (``rigorous=False``, "computed, with an error estimate"). The transient bound,
-the uniform bound, the settling time and the dwell times are computed in floating point (from
-the rigorous constants, a Lyapunov matrix and the free response mode by mode,
-:mod:`neurospike.theory.free`): computed, with rounding
-errors far below the 1e-9 relative tolerance of the checks.
+the uniform bound, the settling time and the dwell times are computed in floating point (from the
+rigorous constants, a Lyapunov matrix and the free response mode by mode, :mod:`neurospike.theory.free`),
+with rounding errors far below the 1e-9 relative tolerance of the checks.
 """
 
 from __future__ import annotations
@@ -50,6 +49,7 @@ from typing import Any, Optional
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from ..plant import as_plant
 from ..signals import PiecewiseLinear
 from .analog import AnalogEquivalent, analog_equivalent
@@ -83,13 +83,13 @@ def signal_bound(signal, channels: int, name: str, t_end: float | None = None) -
         try:
             vals = np.asarray(signal, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            raise ValueError(f"{name} must be numbers or a neurospike.PiecewiseLinear") from None
+            raise InvalidInputError(f"{name} must be numbers or a neurospike.PiecewiseLinear") from None
         if not np.all(np.isfinite(vals)) or np.any(vals < 0):
-            raise ValueError(f"{name} must be finite and >= 0, got {vals.tolist()}")
+            raise InvalidInputError(f"{name} must be finite and >= 0, got {vals.tolist()}")
     if vals.size == 1:
         vals = np.repeat(vals, channels)
     if vals.size != channels:
-        raise ValueError(f"{name} needs {channels} channel(s), got {vals.size}")
+        raise InvalidInputError(f"{name} needs {channels} channel(s), got {vals.size}")
     return vals.astype(float)
 
 
@@ -205,7 +205,7 @@ class PracticalBound:
         if not self.covered:
             return np.full((n, t.size), math.inf)
         if self.initial_state is None:
-            raise ValueError("transient() needs the initial state: practical_bound(..., initial_state=x0)")
+            raise InvalidInputError("transient() needs the initial state: practical_bound(..., initial_state=x0)")
         q = self._parts
         assert q is not None  # set whenever the bound is covered with an initial state
         z = q["z_inf"][:n, None] + q["free"](t)
@@ -215,7 +215,7 @@ class PracticalBound:
         """Least gap (m, 2) between consecutive spikes of one neuron fired at t >= t0: item 6 with
         ``sup_{t >= t0} |yt_k| <= a_k + W_k + K_k e^{-beta t0} + (Gamma Y0)_k`` (needs the initial state)."""
         if self.initial_state is None or self._parts is None:
-            raise ValueError("dwell_time_after() needs the initial state: practical_bound(..., initial_state=x0)")
+            raise InvalidInputError("dwell_time_after() needs the initial state: practical_bound(..., initial_state=x0)")
         return self._parts["dwell_after"](float(t0))
 
     def check(self, result, *, steady_from: float | None = None, spacing: float | None = None) -> BoundCheck:
@@ -232,7 +232,7 @@ class PracticalBound:
         """
         if tuple(result.pairs) != tuple(self.analog.pairs) or not all(
                 np.array_equal(getattr(result.plant, k), getattr(self.analog.plant, k)) for k in "ABC"):
-            raise ValueError("the run is of another plant or other pairs than this bound")
+            raise InvalidInputError("the run is of another plant or other pairs than this bound")
         b = self
         p = self.analog.plant
         E = result.disturbance_matrix if result.disturbance is not None else None
@@ -284,10 +284,10 @@ def _initial(eq: AnalogEquivalent, initial_state, initial_potentials):
     n, m = eq.A_cl.shape[0], len(eq.pairs)
     x0 = np.asarray(initial_state, dtype=float).reshape(-1)
     if x0.shape != (n,) or not np.all(np.isfinite(x0)):
-        raise ValueError(f"initial_state must be {n} finite numbers, got {initial_state!r}")
+        raise InvalidInputError(f"initial_state must be {n} finite numbers, got {initial_state!r}")
     xi0 = np.zeros((m, 2)) if initial_potentials is None else np.asarray(initial_potentials, dtype=float).reshape(m, 2)
     if not np.all(np.isfinite(xi0) & (xi0 >= 0)):
-        raise ValueError(f"initial_potentials must be finite and >= 0, got {xi0.tolist()}")
+        raise InvalidInputError(f"initial_potentials must be finite and >= 0, got {xi0.tolist()}")
     x, xi, fired = x0.copy(), xi0.copy(), 0
     B = eq.plant.B
     for k, p in enumerate(eq.pairs):
@@ -465,14 +465,14 @@ def practical_bound(plant, pairs, initial_state=None, initial_potentials=None, *
     n, m = eq.A_cl.shape[0], len(eq.pairs)
     if disturbance is None:
         if disturbance_matrix is not None:
-            raise ValueError("disturbance_matrix given without a disturbance")
+            raise InvalidInputError("disturbance_matrix given without a disturbance")
         E = np.zeros((n, 0))
     else:
         E = plant.B if disturbance_matrix is None else np.asarray(disturbance_matrix, dtype=float)
         if E.ndim == 1 and E.size == n:
             E = E.reshape(-1, 1)
         if E.ndim != 2 or E.shape[0] != n or not np.all(np.isfinite(E)):
-            raise ValueError(f"disturbance_matrix must be a finite matrix with {n} rows, got shape {E.shape}")
+            raise InvalidInputError(f"disturbance_matrix must be a finite matrix with {n} rows, got shape {E.shape}")
     vbar = signal_bound(disturbance, E.shape[1], "disturbance")
     wbar = signal_bound(noise, plant.noutputs, "noise")
     Eout = E if disturbance is not None else None

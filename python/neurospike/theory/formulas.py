@@ -6,7 +6,7 @@ import math
 from typing import Any, Optional, Tuple
 
 
-from ..errors import InfeasibleDesignError, NotApplicableError
+from ..errors import InfeasibleDesignError, InvalidInputError, NotApplicableError
 from ..validation import finite_real
 from .records import Condition, Design, Guarantee, fmt_value, leq
 
@@ -40,11 +40,11 @@ def check_common(a: Any, alpha: Any, mu: Any, delta: Any, b: Any, c: Any) -> Tup
     b_ = finite_real(b, "b")
     c_ = finite_real(c, "c")
     if alpha_ <= 0:
-        raise ValueError(f"alpha must be > 0, got {alpha_!r}")
+        raise InvalidInputError(f"alpha must be > 0, got {alpha_!r}")
     if delta_ <= 0:
-        raise ValueError(f"delta must be > 0, got {delta_!r}")
+        raise InvalidInputError(f"delta must be > 0, got {delta_!r}")
     if mu_ < 0:
-        raise ValueError(f"mu must be >= 0, got {mu_!r}")
+        raise InvalidInputError(f"mu must be >= 0, got {mu_!r}")
     if a_ <= 0:
         raise NotApplicableError(
             f"Theorem 1 requires a > 0 (an unstable scalar plant), got a = {a_!r}; "
@@ -82,9 +82,9 @@ def psi_of_rho(rho: Any, alpha: Any = 1.0) -> float:
     rho_ = finite_real(rho, "rho")
     alpha_ = finite_real(alpha, "alpha")
     if not 0.0 < rho_ < 1.0:
-        raise ValueError(f"rho must be in (0, 1), got {rho_!r}")
+        raise InvalidInputError(f"rho must be in (0, 1), got {rho_!r}")
     if alpha_ <= 0:
-        raise ValueError(f"alpha must be > 0, got {alpha_!r}")
+        raise InvalidInputError(f"alpha must be > 0, got {alpha_!r}")
     return alpha_ * psi_unit(rho_)
 
 
@@ -114,9 +114,9 @@ def rho_of_psi(psi: Any, alpha: Any = 1.0) -> Optional[float]:
     psi_ = finite_real(psi, "psi")
     alpha_ = finite_real(alpha, "alpha")
     if alpha_ <= 0:
-        raise ValueError(f"alpha must be > 0, got {alpha_!r}")
+        raise InvalidInputError(f"alpha must be > 0, got {alpha_!r}")
     if psi_ <= 0:
-        raise ValueError(f"psi must be > 0, got {psi_!r}")
+        raise InvalidInputError(f"psi must be > 0, got {psi_!r}")
     r = psi_ / alpha_
     if r <= 2.0 / 3.0:
         return None
@@ -200,7 +200,7 @@ def guarantee(
     a_, alpha_, mu_, delta_, b_, c_ = check_common(a, alpha, mu, delta, b, c)
     rho_ = finite_real(rho, "rho")
     if not 0.0 < rho_ < 1.0:
-        raise ValueError(f"rho must be in (0, 1), got {rho_!r}")
+        raise InvalidInputError(f"rho must be in (0, 1), got {rho_!r}")
     x0_ = None if x0 is None else finite_real(x0, "x0")
 
     amp = abs(b_) * alpha_  # spike size in x units
@@ -393,9 +393,9 @@ def design(
     region_ = finite_real(region, "region")
     ub = finite_real(ultimate_bound, "ultimate_bound")
     if region_ <= 0:
-        raise ValueError(f"region must be > 0, got {region_!r}")
+        raise InvalidInputError(f"region must be > 0, got {region_!r}")
     if ub <= 0:
-        raise ValueError(f"ultimate_bound must be > 0, got {ub!r}")
+        raise InvalidInputError(f"ultimate_bound must be > 0, got {ub!r}")
     b_ = finite_real(b, "b")
     if b_ == 0:
         raise NotApplicableError("b = 0: the spikes do not act on the plant; no design exists")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InvalidInputError, InvalidTypeError
 from ..neurons import NeuronPair
 from ..plant import Plant, as_plant
 from . import formulas
@@ -50,12 +51,12 @@ def _output_gain(plant: Plant, K) -> np.ndarray:
     if Km.shape == (plant.ninputs, plant.nstates) and Km.shape != (plant.ninputs, plant.noutputs):
         Ky = Km @ np.linalg.pinv(plant.C)
         if not np.allclose(Ky @ plant.C, Km, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(Km).max())):
-            raise ValueError("a state-feedback gain needs the states it uses to be measured: K != K_y C for any K_y")
+            raise InvalidInputError("a state-feedback gain needs the states it uses to be measured: K != K_y C for any K_y")
         Km = Ky
     if Km.shape != (plant.ninputs, plant.noutputs):
-        raise ValueError(f"K must have shape ({plant.ninputs}, {plant.noutputs}), got {Km.shape}")
+        raise InvalidInputError(f"K must have shape ({plant.ninputs}, {plant.noutputs}), got {Km.shape}")
     if not np.all(np.isfinite(Km)):
-        raise ValueError("K must be finite")
+        raise InvalidInputError("K must be finite")
     return Km
 
 
@@ -107,9 +108,9 @@ def design_from_gain(plant, K, *, threshold: float | None = None, ultimate_bound
     """
     plant = as_plant(plant)
     if (threshold is None) == (ultimate_bound is None):
-        raise ValueError("give exactly one of threshold= and ultimate_bound=")
+        raise InvalidInputError("give exactly one of threshold= and ultimate_bound=")
     if negative not in ("augment", "raise"):
-        raise ValueError(f"negative must be 'augment' or 'raise', got {negative!r}")
+        raise InvalidInputError(f"negative must be 'augment' or 'raise', got {negative!r}")
     Km = _output_gain(plant, K)
     Km = np.where(np.abs(Km) > tol * max(np.abs(Km).max(), 1e-300), Km, 0.0)
     links: list[tuple[int, int, float]] = []
@@ -120,18 +121,18 @@ def design_from_gain(plant, K, *, threshold: float | None = None, ultimate_bound
             links.append((i, o, float(Km[i, o])))
             continue
         if negative == "raise":
-            raise ValueError(f"K[{i}, {o}] = {Km[i, o]:.6g} < 0: a neuron pair realises only negative feedback "
+            raise InvalidInputError(f"K[{i}, {o}] = {Km[i, o]:.6g} < 0: a neuron pair realises only negative feedback "
                              f"(alpha > 0); use negative='augment' or add the output -C[{o}] yourself")
         o2 = extra.setdefault(o, plant.noutputs + len(extra))
         links.append((i, o2, float(-Km[i, o])))
     if not links:
-        raise ValueError("K has no nonzero entry")
+        raise InvalidInputError("K has no nonzero entry")
     if extra:
         plant = Plant(plant.A, plant.B, np.vstack([plant.C] + [-plant.C[o] for o in extra]))
     nl = len(links)
     if isinstance(leak, str):
         if leak != "optimal":
-            raise ValueError(f"leak must be 'optimal' or numbers, got {leak!r}")
+            raise InvalidInputError(f"leak must be 'optimal' or numbers, got {leak!r}")
         mus = None
     else:
         mus = np.broadcast_to(np.asarray(leak, dtype=float), (nl,)).copy()
@@ -161,12 +162,12 @@ def design_from_gain(plant, K, *, threshold: float | None = None, ultimate_bound
                     mus[k], best = r.x, r.fun
     ub1 = unit(mus)
     if not math.isfinite(ub1):
-        raise ValueError(f"the target gain gives no guarantee: {practical_bound(plant, make(mus, 1.0)).reason}")
+        raise InvalidInputError(f"the target gain gives no guarantee: {practical_bound(plant, make(mus, 1.0)).reason}")
     if threshold is None and ultimate_bound is None:
-        raise ValueError("give threshold= or ultimate_bound=")
+        raise InvalidInputError("give threshold= or ultimate_bound=")
     delta = float(threshold) if threshold is not None else float(ultimate_bound) / ub1  # type: ignore[arg-type]
     if not (math.isfinite(delta) and delta > 0):
-        raise ValueError(f"the threshold must be finite and > 0, got {delta}")
+        raise InvalidInputError(f"the threshold must be finite and > 0, got {delta}")
     pairs = make(mus, delta)
     bound = practical_bound(plant, pairs, initial_state)
     if ultimate_bound is not None and bound.ultimate_inf > ultimate_bound:
@@ -201,9 +202,9 @@ def design(a, mu=None, region=None, ultimate_bound=None, *, b: float = 1.0, c: f
     """
     if gain is not None:
         if mu is not None or region is not None:
-            raise ValueError("design(plant, gain=K, ...) takes ultimate_bound= or threshold=, not mu or region")
+            raise InvalidInputError("design(plant, gain=K, ...) takes ultimate_bound= or threshold=, not mu or region")
         return design_from_gain(a, gain, threshold=threshold, ultimate_bound=ultimate_bound,
                                 initial_state=initial_state, leak=leak)
     if mu is None or region is None or ultimate_bound is None:
-        raise TypeError("design(a, mu, region, ultimate_bound) needs all four, or design(plant, gain=K, ...)")
+        raise InvalidTypeError("design(a, mu, region, ultimate_bound) needs all four, or design(plant, gain=K, ...)")
     return formulas.design(a, mu, region, ultimate_bound, b=b, c=c)

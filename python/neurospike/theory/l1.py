@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from ..errors import InvalidInputError
+
 __all__ = ["l1_norms", "lyapunov_certificate", "dual_norms", "p_norms"]
 
 
@@ -114,7 +116,7 @@ def l1_norms(A, C, B, *, rtol: float = 1e-6, lyapunov=None, max_steps: int = 400
     A, C, B = (np.asarray(M, dtype=float) for M in (A, C, B))
     lyap = lyapunov_certificate(A) if lyapunov is None else lyapunov
     if lyap is None:
-        raise ValueError("l1_norms needs a Hurwitz A")
+        raise InvalidInputError("l1_norms needs a Hurwitz A")
     P, beta = lyap
     p, q = C.shape[0], B.shape[1]
     Pinv = np.linalg.inv(P)

@@ -6,7 +6,7 @@ from typing import Any, Optional, Tuple
 
 import numpy as np
 
-from ..errors import NotApplicableError
+from ..errors import InvalidInputError, InvalidTypeError, NotApplicableError
 from .formulas import best_rho, guarantee, rho_min_of
 from .records import Guarantee, fmt_value
 
@@ -25,7 +25,7 @@ def plant_matrices(plant: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
 
             plant = control.ss(plant)
         except Exception as exc:  # pragma: no cover - depends on the input
-            raise TypeError(
+            raise InvalidTypeError(
                 f"expected an ns.Plant or a python-control model, got {type(plant).__name__}"
             ) from exc
     A = np.atleast_2d(np.asarray(plant.A, dtype=float))
@@ -59,7 +59,7 @@ def pair_tuple(values: Any) -> Tuple[float, float]:
     if arr.size == 1:
         return float(arr[0]), float(arr[0])
     if arr.size != 2:
-        raise ValueError(f"expected a scalar or a pair of values, got {values!r}")
+        raise InvalidInputError(f"expected a scalar or a pair of values, got {values!r}")
     return float(arr[0]), float(arr[1])
 
 

@@ -31,6 +31,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from .bound import PracticalBound
 
 __all__ = ["RateBound", "rate_bound"]
@@ -115,9 +116,9 @@ def rate_bound(bound: PracticalBound, window: tuple[float, float] | None = None)
         return RateBound(per_neuron=per, total=total, window=None, per_neuron_window=None, total_window=math.nan)
     t0, t1 = (float(w) for w in window)
     if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1):
-        raise ValueError(f"window must be (t0, t1) with 0 <= t0 < t1, got {window!r}")
+        raise InvalidInputError(f"window must be (t0, t1) with 0 <= t0 < t1, got {window!r}")
     if bound.initial_state is None:
-        raise ValueError("a window's rate bound needs the initial state: practical_bound(..., initial_state=x0)")
+        raise InvalidInputError("a window's rate bound needs the initial state: practical_bound(..., initial_state=x0)")
     per_w = _window_rate(bound.dwell_time_after(t0), t1 - t0)
     return RateBound(per_neuron=per, total=total, window=(t0, t1), per_neuron_window=per_w,
                      total_window=float(per_w.sum()))

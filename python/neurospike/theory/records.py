@@ -8,6 +8,8 @@ from typing import Any, Optional, Tuple
 
 import numpy as np
 
+from ..errors import InvalidInputError
+
 __all__ = ["Condition", "Guarantee", "Design", "Explanation", "Empirical", "Certificate", "REL_TOL", "fmt_value",
            "leq", "render_guarantee"]
 
@@ -186,7 +188,7 @@ class Guarantee:
         """
         if x0 is None:
             if self.x0 is None:
-                raise ValueError("no x0 given and the guarantee has none")
+                raise InvalidInputError("no x0 given and the guarantee has none")
             x0 = self.x0
         gam = self.gamma_paper if paper else self.gamma
         jj = np.asarray(j, dtype=float)

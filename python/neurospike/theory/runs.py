@@ -8,7 +8,7 @@ from typing import Any, Optional, Tuple
 import numpy as np
 
 from ..arc import bound_is_exact, figures, jump_sides
-from ..errors import NotApplicableError
+from ..errors import InvalidInputError, NotApplicableError
 from ..validation import finite_real
 from .arc_check import BoundCheck
 from .bound import PracticalBound
@@ -26,14 +26,14 @@ __all__ = ["certify", "empirical"]
 def _require_event_log(result: Any, what: str) -> None:
     """Refuse runs whose spike log is missing or incomplete (it would certify vacuously)."""
     if getattr(result, "recorded", True) is False:
-        raise ValueError(
+        raise InvalidInputError(
             f"{what} needs the event log of every spike; simulate with record_events=True"
         )
     metrics = getattr(result, "metrics", None)
     if metrics is not None and "spikes" in metrics:
         n_log = len(np.asarray(result.spikes.time).reshape(-1))
         if int(metrics["spikes"]) != n_log:
-            raise ValueError(
+            raise InvalidInputError(
                 f"{what}: the event log holds {n_log} spikes but the run had "
                 f"{int(metrics['spikes'])}; cannot check an incomplete log"
             )
@@ -113,12 +113,12 @@ def certify(
     """
     if isinstance(guarantee, PracticalBound):
         if gamma is not None:
-            raise ValueError("gamma applies to Theorem 1's Guarantee, not to a PracticalBound")
+            raise InvalidInputError("gamma applies to Theorem 1's Guarantee, not to a PracticalBound")
         return guarantee.check(result)
     g = guarantee
     gam = g.gamma if gamma is None else finite_real(gamma, "gamma")
     if gam < 0:
-        raise ValueError(f"gamma must be >= 0, got {gam!r}")
+        raise InvalidInputError(f"gamma must be >= 0, got {gam!r}")
     tol = finite_real(tol, "tol")
     a, b, c = scalar_abc(result.plant)
     _require_event_log(result, "certify")
