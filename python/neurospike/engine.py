@@ -205,15 +205,24 @@ def flow_method(name: Any) -> str:
     return name
 
 
+def _refusal(e: ValueError) -> Exception:
+    """A forced flow method's refusal of the plant (the engine words it "flow='modal' refuses this
+    plant (...)", flow.cpp) as the bad input it is; any other error as it came."""
+    return InvalidInputError(str(e)) if str(e).startswith("flow='") else e
+
+
 def run(system: System, initial_state: np.ndarray, initial_potentials: np.ndarray, t_final: float, max_jumps: int,
         state_bound: float, record: bool, window_start: float, flow: str = "auto", stop_diverged: bool = True
         ) -> tuple[Termination, float, np.ndarray, np.ndarray, Metrics, SpikeLog, FlowRecord | None, str]:
     """A whole run in one engine call: (termination, t_end, state, potentials, metrics, spikes,
     flow record or None without ``record``, the flow method the run took)."""
     # Positional: keyword matching costs a microsecond here.
-    code, t_end, state, potentials, metrics, sp, seg, method = _cpp.run(system, initial_state, initial_potentials, t_final,
-                                                                 max_jumps, state_bound, record, window_start,
-                                                                 _FLOW_METHODS[flow], stop_diverged)
+    try:
+        code, t_end, state, potentials, metrics, sp, seg, method = _cpp.run(
+            system, initial_state, initial_potentials, t_final, max_jumps, state_bound, record, window_start,
+            _FLOW_METHODS[flow], stop_diverged)
+    except ValueError as e:
+        raise _refusal(e) from None
     spikes = SpikeLog(sp[0], sp[1], sp[2], sp[3], sp[4], system.nstates, system.npairs)
     return (_TERMINATIONS[code], t_end, state, potentials, metrics, spikes,
             None if seg is None else FlowRecord(system, *seg), _FLOW_NAMES[method])
@@ -233,9 +242,13 @@ class Stepper:
                  t_final: float, max_jumps: int, state_bound: float, record: bool, window_start: float,
                  flow: str = "auto", stop_diverged: bool = True) -> None:
         self.system = system
-        self._sim = _cpp.Simulator(system, initial_state, initial_potentials, t_final=t_final, max_jumps=max_jumps,
-                                   state_bound=state_bound, record=record, window_start=window_start,
-                                   flow=_FLOW_METHODS[flow], stop_diverged=stop_diverged)
+        try:
+            self._sim = _cpp.Simulator(system, initial_state, initial_potentials, t_final=t_final,
+                                       max_jumps=max_jumps, state_bound=state_bound, record=record,
+                                       window_start=window_start, flow=_FLOW_METHODS[flow],
+                                       stop_diverged=stop_diverged)
+        except ValueError as e:
+            raise _refusal(e) from None
         self._n, self._K = system.nstates, system.npairs
 
     def advance_to(self, t: float) -> Termination:

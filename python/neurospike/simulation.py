@@ -331,19 +331,20 @@ def simulate(plant: Any, pairs: NeuronPair | Sequence[NeuronPair], t_final: floa
         closed loop's matrix). "modal": in the plant's eigenvector basis, every mode in closed
         form, steps set by the slow modes and the leaks only; fast decaying modes (stiffness)
         cost nothing, and a step costs O(n) per output and order instead of O(n^2). It needs a
-        diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4:
-        otherwise ValueError, saying why ("defective", "ill-conditioned ... cond(V) = ..."). Its
-        results are exact to about cond(V) ulps, the Taylor path's to a few. "block": in the
+        diagonalisable A whose (balanced) eigenvector basis V has a condition number below 1e4,
+        and below 1e3 where close eigenvalues cause it and the block basis is 10x better:
+        otherwise :class:`~neurospike.errors.InvalidInputError` (a ValueError), saying why
+        ("defective", "ill-conditioned ... cond(V) = ..."). Its results are exact to about
+        cond(V) ulps, the Taylor path's to a few. "block": in the
         plant's block-diagonal basis (Jordan blocks and clusters of close eigenvalues kept
         whole, no eigenvector basis needed), slow blocks as Taylor series of their own
         matrices, fast real and complex modes in closed form as on the modal path; exact on
-        every plant whose block basis is conditioned below 1e4 (ValueError otherwise). A fast
+        every plant whose block basis is conditioned below 1e4 (InvalidInputError otherwise). A fast
         Jordan block or cluster takes short steps after each kick until it has decayed below
         the rounding of the event functions (with a disturbance, every step). Disturbance and
         noise are taken on every path. "auto" takes "modal" where it applies and pays
-        (n >= 32, or fast modes that make the steps 4x longer) and its cond(V) is below 1e3,
-        "block" where the modal path refuses the plant or cond(V) is above 1e3 and "block"
-        pays, else "taylor";
+        (n >= 32, or fast modes that make the steps 4x longer), "block" where the modal path
+        refuses the plant and "block" pays, else "taylor";
         :attr:`Simulator.flow` and ``SimulationResult.flow`` tell which (the result's
         ``sample`` uses that same method), :attr:`Simulator.flow_declined` why not the other.
 

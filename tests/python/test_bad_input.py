@@ -959,3 +959,14 @@ def test_the_guarantees_refuse_bad_input_with_the_documented_type():
     for call, match in cases:
         with pytest.raises(InvalidInputError, match=match):
             call()
+
+
+def test_a_forced_flow_that_refuses_the_plant_is_bad_input():
+    """flow='modal' on a Jordan block is a combination of arguments neurospike refuses: the
+    documented type, with the engine's reason, from simulate and from the Simulator."""
+    plant = ns.Plant([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[1.0, 0.0]])
+    pair = ns.NeuronPair(alpha=0.1, mu=0.5, delta=0.1)
+    with pytest.raises(InvalidInputError, match="flow='modal' refuses this plant .defective"):
+        ns.simulate(plant, pair, 1.0, [1.0, 0.0], flow="modal")
+    with pytest.raises(InvalidInputError, match="flow='modal' refuses this plant"):
+        ns.Simulator(plant, pair, 1.0, [1.0, 0.0], flow="modal")
