@@ -232,13 +232,37 @@ inline double exp_bound(double y) {
   return v;
 }
 
-// rho = |(a, b)|; a real term needs no square root.
+// rho = |(a, b)|; a real term needs no square root. With a power, |a| s^k <= |a| on s <= 1.
 inline double amplitude(const ExpTerm& t) {
   return t.w == 0.0 ? std::abs(t.a) : std::sqrt(t.a * t.a + t.b * t.b);
 }
 
-// |r + i w|, the factor each derivative of a term brings (|g^(k)| <= rho |r + i w|^k e^{r s}).
-inline double rate(const ExpTerm& t) { return t.w == 0.0 ? std::abs(t.r) : std::sqrt(t.r * t.r + t.w * t.w); }
+// |r + i w|, the factor each derivative of a term brings (|g^(n)| <= rho |r + i w|^n e^{r s});
+// with a power, |r| + k: by Leibniz g^(n) = a e^{r s} sum_i C(n, i) r^(n-i) k!/(k-i)! s^(k-i),
+// at most |a| e^{r s} (|r| + k)^n on s <= 1.
+inline double rate(const ExpTerm& t) {
+  return t.w == 0.0 ? std::abs(t.r) + t.k : std::sqrt(t.r * t.r + t.w * t.w);
+}
+
+// x^k by repeated products (k is small: the degree of a fast cluster's polynomial).
+inline double ipow(double x, int k) {
+  double v = 1.0;
+  for (int i = 0; i < k; ++i) v *= x;
+  return v;
+}
+
+// A real term with a power, g = a x^k e^{r x}, and its first two derivatives at x, from
+// E = e^{r x}: g' = a E (r x^k + k x^(k-1)), g'' = a E (r^2 x^k + 2 r k x^(k-1) + k (k-1) x^(k-2)).
+inline void power_term3(const ExpTerm& t, double x, double E, double& v, double& dv, double& d2v) {
+  const int k = t.k;
+  const double p2 = k >= 2 ? ipow(x, k - 2) : 0.0;
+  const double p1 = k >= 2 ? p2 * x : 1.0;
+  const double p0 = p1 * x;
+  const double aE = t.a * E;
+  v = aE * p0;
+  dv = aE * (t.r * p0 + k * p1);
+  d2v = aE * (t.r * t.r * p0 + 2.0 * t.r * k * p1 + static_cast<double>(k) * (k - 1) * p2);
+}
 
 // A term's bound rho e^{r x} on [x, ...], without an exponential; it is counted as rounding
 // there when this is at most `level`, a share of the rounding of p on the interval.
@@ -250,6 +274,11 @@ inline double cheap_bound(const ExpTerm& t, double x) { return amplitude(t) * ex
 #endif
 inline void term3(const ExpTerm& t, double x, double& v, double& dv, double& d2v, double& scale) {
   const double E = exp_rx(t.r, x);
+  if (t.k > 0) {
+    power_term3(t, x, E, v, dv, d2v);
+    scale = std::abs(t.a) * E;
+    return;
+  }
   if (t.w == 0.0) {
     v = t.a * E;
     dv = t.r * v;
@@ -294,7 +323,7 @@ inline double terms_value(const ExpTerm* t, int n, double x0, double level, doub
     if (!(t[i].w == 0.0 ? real : oscillating) || cheap_bound(t[i], x0) <= level) continue;
     const double E = exp_rx(t[i].r, x);
     if (t[i].w == 0.0) {
-      v += t[i].a * E;
+      v += t[i].a * ipow(x, t[i].k) * E;
     } else {
       double cw, sw;
       cos_sin_wx(t[i].w, x, cw, sw);
@@ -318,6 +347,39 @@ struct TermBounds {
   bool oscillating = false;  // an oscillating term was evaluated: f(b) needs another pass
 };
 
+// A real term with a power, g = a s^k e^{r s}, on [a, b]: it is monotone but for one extremum
+// at k / |r| and its derivative but for two, at (k +- sqrt k) / |r| (the zeros of g''), so
+// the ranges are those of the values at the ends and at these points where inside.
+void power_bounds(const ExpTerm& g, double a, double b, double Ea, TermBounds& tb) {
+  double v, dv, d2v;
+  power_term3(g, a, Ea, v, dv, d2v);
+  double lo = v, dlo = dv, dhi = dv;
+  tb.at_a += v;
+  power_term3(g, b, exp_rx(g.r, b), v, dv, d2v);
+  tb.real_at_b += v;
+  lo = std::min(lo, v);
+  dlo = std::min(dlo, dv);
+  dhi = std::max(dhi, dv);
+  if (g.r < 0.0) {
+    const double k = g.k, q = std::sqrt(k), ir = 1.0 / -g.r;
+    const double pts[3] = {k * ir, (k - q) * ir, (k + q) * ir};
+    for (int i = 0; i < 3; ++i) {
+      const double x = pts[i];
+      if (!(x > a && x < b)) continue;
+      power_term3(g, x, exp_rx(g.r, x), v, dv, d2v);
+      if (i == 0) {
+        lo = std::min(lo, v);
+      } else {
+        dlo = std::min(dlo, dv);
+        dhi = std::max(dhi, dv);
+      }
+    }
+  }
+  tb.lower += lo;
+  tb.dlower += dlo;
+  tb.dupper += dhi;
+}
+
 TermBounds term_bounds(const ExpTerm* t, int n, double a, double b, double h, double level) {
   TermBounds tb;
   for (int i = 0; i < n; ++i) {
@@ -334,6 +396,10 @@ TermBounds term_bounds(const ExpTerm* t, int n, double a, double b, double h, do
     const double m0 = rho * Ea, m1 = m0 * k;  // sup |g|, sup |g'| on [a, b]
     tb.mag += m0;
     tb.dmag += m1;
+    if (g.k > 0) {
+      power_bounds(g, a, b, Ea, tb);
+      continue;
+    }
     if (g.w == 0.0) {
       // Monotone: the range is that of the end values, and so is the derivative's.
       const double Eb = exp_rx(g.r, b);

@@ -140,7 +140,7 @@ namespace {
 using LD = long double;
 
 // f = p + terms in long double, with the magnitudes summed (the scale of the double rounding)
-// and f', for the reference search.
+// and f', for the reference search. A real term may carry a power s^k (k > 0, w == 0).
 struct Mixed {
   std::vector<double> c;
   std::vector<ExpTerm> t;
@@ -148,7 +148,8 @@ struct Mixed {
   LD value(LD s) const {
     LD v = 0;
     for (std::size_t m = c.size(); m-- > 0;) v = v * s + c[m];
-    for (const ExpTerm& g : t) v += std::exp(g.r * s) * (g.a * std::cos(g.w * s) + g.b * std::sin(g.w * s));
+    for (const ExpTerm& g : t)
+      v += std::exp(g.r * s) * (g.a * std::cos(g.w * s) + g.b * std::sin(g.w * s)) * std::pow(s, g.k);
     return v;
   }
   LD slope(LD s) const {
@@ -156,6 +157,10 @@ struct Mixed {
     for (std::size_t m = c.size(); m-- > 1;) v = v * s + static_cast<LD>(m) * c[m];
     for (const ExpTerm& g : t) {
       const LD E = std::exp(g.r * s), cw = std::cos(g.w * s), sw = std::sin(g.w * s);
+      if (g.k > 0) {
+        v += E * g.a * (g.r * std::pow(s, g.k) + g.k * std::pow(s, g.k - 1));
+        continue;
+      }
       v += E * ((g.r * g.a + g.w * g.b) * cw + (g.r * g.b - g.w * g.a) * sw);
     }
     return v;
@@ -163,7 +168,8 @@ struct Mixed {
   LD magnitude(LD s) const {
     LD v = 0;
     for (std::size_t m = c.size(); m-- > 0;) v = v * s + std::fabs(static_cast<LD>(c[m]));
-    for (const ExpTerm& g : t) v += std::exp(g.r * s) * std::hypot(static_cast<LD>(g.a), static_cast<LD>(g.b));
+    for (const ExpTerm& g : t)
+      v += std::exp(g.r * s) * std::hypot(static_cast<LD>(g.a), static_cast<LD>(g.b)) * std::pow(s, g.k);
     return v;
   }
   // At s in one pass: f, the magnitudes, and the terms' bound on |f''| from s on (they decay;
@@ -181,6 +187,12 @@ struct Mixed {
         continue;
       }
       const LD E = std::exp(g.r * s);
+      if (g.k > 0) {  // |g''| <= |a| e^{r s} (|r| + k)^2 on s <= 1
+        v += E * g.a * std::pow(s, g.k);
+        mag += E * rho * std::pow(s, g.k);
+        tcurv += E * rho * (std::fabs(static_cast<LD>(g.r)) + g.k) * (std::fabs(static_cast<LD>(g.r)) + g.k);
+        continue;
+      }
       v += E * (g.w == 0 ? g.a : g.a * std::cos(g.w * s) + g.b * std::sin(g.w * s));
       mag += E * rho;
       tcurv += E * rho * (static_cast<LD>(g.r) * g.r + static_cast<LD>(g.w) * g.w);
@@ -484,4 +496,90 @@ TEST(RootsExp, RandomAgainstDenseLongDoubleSearch) {
   EXPECT_GT(n_agree, 800);
   EXPECT_GT(n_clear_none, 800);
   std::printf("crossings %d (clear %d), provably none %d\n", n_cross, n_agree, n_clear_none);
+}
+
+TEST(RootsExp, PowerTermDipIsFoundAndAShallowerOneIsNot) {
+  // 0.15 + s + a s e^{-1000 s}: the term peaks at s = 1e-3 with a e^-1 / 1000, the shape of a
+  // fast Jordan block's t e^{lambda t}. With a = -0.2e3 e it reaches -0.2 there and f dips
+  // below zero before 1e-3; with a tenth of that it only bends f, which stays above 0.13.
+  const double e1 = std::exp(1.0);
+  const Mixed f{{0.15, 1.0}, {{-1000.0, 0.0, -0.2e3 * e1, 0.0, 1}}};
+  double root = 0;
+  ASSERT_TRUE(f.engine(1.0, 0.0, root));
+  const Scan sc = scan(f, 1.0);
+  ASSERT_TRUE(sc.crossed);
+  ASSERT_LT(sc.hi, 1e-3L);
+  const double ref = static_cast<double>(bisect(f, sc.lo, sc.hi));
+  EXPECT_NEAR(root, ref, 1e-14 * ref);
+  const Mixed g{{0.15, 1.0}, {{-1000.0, 0.0, -0.02e3 * e1, 0.0, 1}}};
+  EXPECT_FALSE(g.engine(1.0, 0.0, root)) << root;
+  // A rising power term cannot hide the later zero of a falling polynomial: 0.4 - s + the
+  // bump 0.3 (1000 s)^2 e^{2 - 1000 s} / 4 gone by s = 0.05, zero at 0.4.
+  const Mixed h{{0.4, -1.0}, {{-1000.0, 0.0, 0.3e6 * e1 * e1 / 4.0, 0.0, 2}}};
+  ASSERT_TRUE(h.engine(1.0, 0.0, root));
+  EXPECT_NEAR(root, 0.4, 1e-15);
+}
+
+TEST(RootsExp, RandomPowerTermsAgainstDenseLongDoubleSearch) {
+  // As the random test above, with 1 or 2 groups e^{r s} sum_{j<=J} a_j s^j (J <= 6) of the
+  // shape a fast 2x2 cluster gives in the block flow, e^{r s} (y0 cosh(sqrt(kappa) s) + y1
+  // sinh(sqrt(kappa) s) / sqrt(kappa)) truncated: a_0 = y0, a_1 = y1 up to |r| (a Jordan
+  // block's coupling is as fast as its pole), a_j = a_{j-2} kappa / (j (j - 1)), |kappa| <= 1;
+  // rates over four decades, beside plain real and oscillating terms.
+  std::mt19937_64 rng(20261220);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  int n_cross = 0, n_agree = 0, n_clear_none = 0;
+  for (int k = 0; k < 600; ++k) {
+    Mixed f;
+    const int deg = 1 + static_cast<int>(rng() % 4);
+    f.c.resize(static_cast<std::size_t>(deg + 1));
+    for (int m = 1; m <= deg; ++m) f.c[static_cast<std::size_t>(m)] = 2.0 * u(rng);
+    const int ngroups = 1 + static_cast<int>(rng() % 2);
+    for (int i = 0; i < ngroups; ++i) {
+      const double r = -std::pow(10.0, 1.0 + 4.0 * u01(rng));
+      const int J = 1 + static_cast<int>(rng() % 6);
+      const double kappa = u(rng);
+      std::vector<double> a{0.5 * u(rng), 0.5 * u(rng) * -r * u01(rng)};
+      for (int j = 2; j <= J; ++j) a.push_back(a[static_cast<std::size_t>(j - 2)] * kappa / (j * (j - 1.0)));
+      for (int j = 0; j <= J; ++j) f.t.push_back(ExpTerm{r, 0.0, a[static_cast<std::size_t>(j)], 0.0, j});
+    }
+    if (rng() % 2) {
+      ExpTerm g{-std::pow(10.0, 4.0 * u01(rng)), 0.0, u(rng), 0.0, 0};
+      if (rng() % 2) {
+        g.w = std::min(std::pow(10.0, 3.0 * u01(rng)), 30.0 * -g.r);
+        g.b = u(rng);
+      }
+      f.t.push_back(g);
+    }
+    f.c[0] = 0.02 + 0.5 * u01(rng);
+    if (f.value(0) <= 0.01L) f.c[0] += 0.02 - static_cast<double>(f.value(0));
+    const double T = (k % 4 == 0) ? 0.3 + 0.7 * u01(rng) : 1.0;
+    double root = -1;
+    const bool found = f.engine(T, 0.0, root);
+    const Scan sc = scan(f, T);
+    SCOPED_TRACE(::testing::Message() << "case " << k);
+    if (found) {
+      EXPECT_GT(root, 0.0);
+      EXPECT_LE(root, T);
+      EXPECT_TRUE(genuine(f, root));
+    }
+    if (sc.clearly_below >= 0) {
+      ++n_cross;
+      ASSERT_TRUE(found);
+      EXPECT_LE(root, static_cast<double>(sc.clearly_below));  // no zero skipped
+      const LD ref = bisect(f, sc.lo, sc.hi);
+      const LD eps = std::numeric_limits<double>::epsilon();
+      if (sc.clearly_positive && 64 * eps * f.magnitude(ref) <= 1e-13L * ref * std::fabs(f.slope(ref))) {
+        ++n_agree;
+        EXPECT_NEAR(root, static_cast<double>(ref), 1e-12 * static_cast<double>(ref));
+      }
+    } else if (!sc.crossed && sc.clearly_positive) {
+      ++n_clear_none;
+      EXPECT_FALSE(found) << root;
+    }
+  }
+  EXPECT_GT(n_cross, 220);
+  EXPECT_GT(n_agree, 90);
+  EXPECT_GT(n_clear_none, 110);
+  std::printf("power terms: crossings %d (clear %d), provably none %d\n", n_cross, n_agree, n_clear_none);
 }

@@ -47,8 +47,13 @@ inline bool first_nonpositive(const double* c, int deg, double r, double T, doub
   return first_nonpositive(c, deg, Enclosure{r, 0.0, 0.0}, T, root);
 }
 
-// A decaying term e^{r s} (a cos(w s) + b sin(w s)) of an event function, r <= 0, w >= 0.
-struct ExpTerm { double r = 0.0, w = 0.0, a = 0.0, b = 0.0; };
+// A decaying term e^{r s} (a cos(w s) + b sin(w s)) of an event function, r <= 0, w >= 0;
+// a real one (w == 0) may carry a power of s, a s^k e^{r s}: the closed form of a fast Jordan
+// block or cluster of close real eigenvalues, e^{r s} times a polynomial, is a sum of them.
+struct ExpTerm {
+  double r = 0.0, w = 0.0, a = 0.0, b = 0.0;
+  int k = 0;  // the power of s (w == 0 only)
+};
 
 // first_nonpositive for f(s) = p(s) + sum of the terms, with p's error enclosed by e as before;
 // the rounding of the terms' own evaluation is accounted for inside. nterms == 0 gives exactly
@@ -56,13 +61,15 @@ struct ExpTerm { double r = 0.0, w = 0.0, a = 0.0, b = 0.0; };
 //
 // The terms are the fast modes of a stiff flow, so the search keeps the same promise: on
 // [a, b] each term is bounded rigorously (a real one, w == 0, is monotone, so its range is
-// that of its end values; an oscillating one by the better of |g| <= rho e^{r a} and its
-// first- and second-order expansions about a), and likewise its derivative for the
-// monotonicity tests. A term whose bound on [a, b] is below a share of the rounding of p
+// that of its end values, and with a power s^k it has one extremum, at k / |r|, and its
+// derivative two, at (k +- sqrt k) / |r|, taken when inside; an oscillating one by the better
+// of |g| <= rho e^{r a} and its first- and second-order expansions about a), and likewise its
+// derivative for the monotonicity tests. A term whose bound on [a, b] is below a share of the rounding of p
 // there is counted as rounding instead of being evaluated, which after the first part of a
 // step is the common case.
 //
-// Range: |r|, w and the amplitudes at most 1e150 (the exact products r s, w s), |w| T below
+// Range: T <= 1 where a term has a power (s^k <= 1 there, which the bounds use), k <= kMaxOrder,
+// |r|, w and the amplitudes at most 1e150 (the exact products r s, w s), |w| T below
 // 1e11 (the terms to about an ulp), and |r|, w well below 1e20 / T: halving stops at
 // 8 eps T 1e-6 near s = 0 as in the polynomial search, so a term must not change appreciably
 // over that width.
