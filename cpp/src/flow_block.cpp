@@ -14,6 +14,20 @@ namespace neurospike {
 
 using namespace flow_rules;
 
+namespace {
+
+// 1 / j! for the closed-form clusters' cosh and sinh, to their largest degree (19).
+struct InvFactorial {
+  double v[20];
+  constexpr InvFactorial() : v() {
+    v[0] = 1.0;
+    for (int j = 1; j < 20; ++j) v[j] = v[j - 1] / j;
+  }
+};
+constexpr InvFactorial kInvFactorial{};
+
+}  // namespace
+
 void BlockFlow::set_piece_impl(double t) {
   if (forced_) {
     sys_->disturbance.value_and_slope(sys_->disturbance.piece(t), t, v0_, v1_);
@@ -36,10 +50,10 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
   G_.col(0) = f0_;
   for (std::size_t i = 0; i < parts_.size(); ++i) {
     const Part& part = parts_[i];
-    exp_part_[i] = part.mode >= 0 && part.norm * h > 1.0;
+    exp_part_[i] = (part.mode >= 0 || part.slot >= 0) && part.norm * h > 1.0;
     if (part.mode >= 0) exp_[static_cast<std::size_t>(part.mode)] = exp_part_[i];
   }
-  if (!fold_clusters(h)) return;
+  if (!fold_clusters(h) || !closed_clusters(h)) return;
   for (std::size_t i = 0; i < parts_.size(); ++i)
     if (exp_part_[i]) G_.col(0).segment(parts_[i].offset, parts_[i].size).setZero();
   U_.col(0) = G_.col(0).cwiseAbs();
@@ -85,9 +99,14 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
     double total = slow_mag;
     for (std::size_t j = 0; j < modes_.size(); ++j)
       if (exp_[j]) total += mag(Cm_(w, static_cast<Eigen::Index>(j)) * hom_[j]);
+    for (const Part& part : parts_) {
+      if (part.slot < 0 || poly_[static_cast<std::size_t>(part.slot)].deg < 0) continue;
+      const Closed& cl = closed_[static_cast<std::size_t>(part.slot)];
+      total += Cf_abs_.row(w).segment<2>(part.offset).dot(cl.a0.cwiseAbs() + cl.a1.cwiseAbs());
+    }
     int count = 0;
     double bound = 0.0, fold = 0.0;
-    ExpTerm* terms = out_terms_.data() + wi * modes_.size();
+    ExpTerm* terms = out_terms_.data() + wi * term_stride_;
     for (std::size_t j = 0; j < modes_.size(); ++j) {
       if (!exp_[j]) continue;
       const std::complex<double> u = Cm_(w, static_cast<Eigen::Index>(j)) * hom_[j];
@@ -97,6 +116,21 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
       } else {
         terms[count++] = term(u, modes_[j].lambda, h);
         bound += mag(u);
+      }
+    }
+    for (std::size_t c = 0; c < poly_.size(); ++c) {
+      const PolySlot& ps = poly_[c];
+      if (ps.deg < 0) continue;
+      const Eigen::Index base = static_cast<Eigen::Index>(c) * kPolyTerms;
+      fast0 += polyc_(w, base);
+      for (int j = 0; j <= ps.deg; ++j) {
+        const double u = polyc_(w, base + j), a = std::abs(u);
+        if (a <= kFold * total) {
+          fold += a;
+        } else {
+          terms[count++] = ExpTerm{ps.rate * h, 0.0, u, 0.0, j};
+          bound += a;
+        }
       }
     }
     Y_(0, w) = y0;
@@ -125,13 +159,13 @@ bool BlockFlow::fold_clusters(double h) {
   std::fill(cluster_out_.begin(), cluster_out_.end(), 0.0);
   std::fill(pot_extra_.begin(), pot_extra_.end(), 0.0);
   bool any = false;
-  for (const Part& part : parts_) any = any || (part.cluster && part.norm * h > 1.0);
+  for (const Part& part : parts_) any = any || (part.cluster && part.slot < 0 && part.norm * h > 1.0);
   if (!any) return true;
   // Every event function's scale at the start: the magnitudes its value is formed from.
   const Eigen::VectorXd fa = f0_.cwiseAbs();
   for (std::size_t i = 0; i < parts_.size(); ++i) {
     const Part& part = parts_[i];
-    if (!part.cluster || part.norm * h <= 1.0) continue;  // in the series on this step
+    if (!part.cluster || part.slot >= 0 || part.norm * h <= 1.0) continue;  // in the series on this step
     // |y_b(t)| <= ||Cf_b||_1 ||f_b||_inf for all t >= 0, and its integral up to that / decay.
     const double fn = fa.segment(part.offset, part.size).maxCoeff();
     bool negligible = true;
@@ -156,6 +190,53 @@ bool BlockFlow::fold_clusters(double h) {
     for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q)
       pot_extra_[static_cast<std::size_t>(q)] +=
           Cf_abs_.row(src_[static_cast<std::size_t>(q)]).segment(part.offset, part.size).sum() * fn / part.decay;
+  }
+  return !(shorter_ < h);
+}
+
+bool BlockFlow::closed_clusters(double h) {
+  for (std::size_t i = 0; i < parts_.size(); ++i) {
+    const Part& part = parts_[i];
+    if (part.slot < 0) continue;
+    const std::size_t c = static_cast<std::size_t>(part.slot);
+    Closed& cl = closed_[c];
+    PolySlot& ps = poly_[c];
+    ps.deg = -1;
+    if (!exp_part_[i]) continue;  // in the series on this step
+    cl.kappa = cl.eps2 * h * h;
+    if (!(std::abs(cl.kappa) <= 1.0)) {
+      // The polynomial needs |eps h| <= 1: a cluster's eigenvalues are close, so this step is
+      // still far longer than the series' 1 / ||A_b||.
+      shorter_ = std::min(shorter_, std::nextafter(1.0 / std::sqrt(std::abs(cl.eps2)), 0.0));
+      continue;
+    }
+    cl.a0 = f0_.segment<2>(part.offset);
+    cl.a1 = h * Eigen::Vector2d(cl.n00 * cl.a0[0] + cl.n01 * cl.a0[1], cl.n10 * cl.a0[0] - cl.n00 * cl.a0[1]);
+    // cosh and sinh to the order 2 M - 1 where q_M = |kappa|^M / (2M)! <= 2^-60; the rest
+    // of each is at most 2 q_M (their ratios are below 1/12 for |kappa| <= 1), M <= 10.
+    const double ak = std::abs(cl.kappa);
+    int M = 1;
+    double qM = 0.5 * ak;
+    while (qM > 0x1p-60) {
+      qM *= ak / ((2.0 * M + 1.0) * (2.0 * M + 2.0));
+      ++M;
+    }
+    cl.terms = M;
+    ps.rate = cl.mu;
+    ps.deg = 2 * M - 1;
+    const Eigen::Index base = static_cast<Eigen::Index>(c) * kPolyTerms;
+    for (Eigen::Index w = 0; w < nw_; ++w) {
+      const double y0 = Cf_.row(w).segment<2>(part.offset).dot(cl.a0);
+      const double y1 = Cf_.row(w).segment<2>(part.offset).dot(cl.a1);
+      polyc_(w, base) = y0;
+      polyc_(w, base + 1) = y1;
+      for (int j = 2; j <= ps.deg; ++j) polyc_(w, base + j) = polyc_(w, base + j - 2) * cl.kappa / (j * (j - 1.0));
+      const double tail = 2.0 * qM * (std::abs(y0) + std::abs(y1));
+      cluster_out_[static_cast<std::size_t>(w)] += tail;
+      // A potential integrates the output over at most h.
+      for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q)
+        if (src_[static_cast<std::size_t>(q)] == w) pot_extra_[static_cast<std::size_t>(q)] += h * tail;
+    }
   }
   return !(shorter_ < h);
 }
@@ -250,6 +331,18 @@ void BlockFlow::evaluate(double tau, double* z) const {
   for (std::size_t i = 0; i < parts_.size(); ++i) {
     const Part& part = parts_[i];
     if (!part.cluster || !exp_part_[i]) continue;
+    if (part.slot >= 0) {
+      // e^{mu t} (cosh(eps t) f0 + sinh(eps t) / eps N f0), as the event functions' polynomials.
+      const Closed& cl = closed_[static_cast<std::size_t>(part.slot)];
+      const double x = cl.kappa * tau * tau;
+      double ch = 0.0, sh = 0.0;
+      for (int m = cl.terms - 1; m >= 0; --m) {
+        ch = ch * x + kInvFactorial.v[2 * m];
+        sh = sh * x + kInvFactorial.v[2 * m + 1];
+      }
+      f_eval_.segment<2>(part.offset) = std::exp(cl.mu * t) * (ch * cl.a0 + (sh * tau) * cl.a1);
+      continue;
+    }
     // A folded fast cluster in closed form (its share of the event functions is in their enclosures).
     const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> M(
         mats_.data() + part.mat, part.size, part.size);
@@ -261,9 +354,18 @@ void BlockFlow::evaluate(double tau, double* z) const {
     const std::size_t qi = static_cast<std::size_t>(q);
     double v = coeff(order_)[n_ + q];
     for (int m = order_ - 1; m >= 0; --m) v = v * tau + coeff(m)[n_ + q];
-    if (drive_[qi] != 0.0)
+    if (drive_[qi] != 0.0) {
       for (std::size_t j = 0; j < modes_.size(); ++j)
         if (exp_[j]) v += drive_[qi] * (Gq_(q, static_cast<Eigen::Index>(j)) * phi_eval_[j]).real();
+      for (std::size_t c = 0; c < poly_.size(); ++c) {
+        const int deg = poly_[c].deg;
+        if (deg < 0) continue;
+        const Eigen::Index base = static_cast<Eigen::Index>(c) * kPolyTerms;
+        double e = polye_(q, base + deg);
+        for (int j = deg - 1; j >= 0; --j) e = e * tau + polye_(q, base + j);
+        v += std::exp(poly_[c].rate * t) * e;
+      }
+    }
     z[n_ + q] = v;
   }
   if (signals_) z[dim_ - 1] = K_.data()[dim_ - 1] + t;

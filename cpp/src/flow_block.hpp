@@ -20,10 +20,14 @@ namespace neurospike {
 // (O(sum size_b^2) per order instead of O(n^2)); a fast block of one real eigenvalue or one
 // complex pair is a mode in closed form, carried by its decaying exponential exactly as the
 // modal flow carries it (flow_modal.hpp), so that the step is set by the slow blocks and the
-// leaks. A fast cluster (a repeated pole far out, say) has no such exponential: it is in the
-// series on the short steps it allows until its whole future share of every event function is
-// below the fold threshold, then folded into their enclosures and moved in closed form (e^{A_b t})
-// by evaluate, so that it costs a few dozen short steps per kick instead of setting the step.
+// leaks. A fast 2x2 cluster (a double pole far out, a Jordan block, two close real poles) is
+// A_b = mu I + N with N^2 = eps^2 I, so e^{A_b t} = e^{mu t} (cosh(eps t) I + sinh(eps t) / eps N):
+// on a step with |eps h| <= 1 that is e^{mu t} times a short polynomial in t, which the search
+// takes as power terms (roots.hpp), exactly, at any step. A larger fast cluster has no such
+// form here: it is in the series on the short steps it allows until its whole future share of
+// every event function is below the fold threshold, then folded into their enclosures and moved
+// in closed form (e^{A_b t}) by evaluate, so that it costs a few dozen short steps per kick
+// instead of setting the step.
 // Runs in the caller's coordinates (the balancing is inside X), so nothing is scaled.
 class BlockFlow final : public SplitFlow {
  public:
@@ -34,7 +38,7 @@ class BlockFlow final : public SplitFlow {
 
   // True when some block is carried by its exponential or folded once it has decayed (fast
   // against the loop's leaks).
-  bool has_fast_modes() const { return !modes_.empty() || folds_; }
+  bool has_fast_modes() const { return !modes_.empty() || folds_ || !closed_.empty(); }
   // True when a cluster fast against the rest of the loop is kept in the series and sets the
   // step: with a disturbance, or where no scaling bounds its decay (see flow_block.cpp).
   bool fast_cluster() const { return fast_cluster_; }
@@ -65,6 +69,16 @@ class BlockFlow final : public SplitFlow {
     int mode = -1;
     bool cluster = false;
     double decay = 0.0;
+    int slot = -1;  // a fast 2x2 cluster in closed form: its index in closed_ and poly_
+  };
+  // A fast 2x2 cluster A_b = mu I + N, N = [[n00, n01], [n10, -n00]], N^2 = eps2 I; on a step
+  // in closed form: its start f0 (a0) and h N f0 (a1), kappa = eps2 h^2 and the number of
+  // terms m of cosh and sinh kept (degree 2 m - 1).
+  struct Closed {
+    double mu = 0.0, n00 = 0.0, n01 = 0.0, n10 = 0.0, eps2 = 0.0;
+    Eigen::Vector2d a0 = Eigen::Vector2d::Zero(), a1 = Eigen::Vector2d::Zero();
+    double kappa = 0.0;
+    int terms = 0;
   };
   // A fast block as a mode: phi = f[col] (+ i f[col + 1] for a pair), phi' = lambda phi.
   struct FastMode {
@@ -76,6 +90,7 @@ class BlockFlow final : public SplitFlow {
   std::vector<Part> parts_;
   std::vector<double> mats_;
   std::vector<FastMode> modes_;
+  std::vector<Closed> closed_;
   bool fast_cluster_ = false;
   bool folds_ = false;  // some fast cluster is folded once it has decayed
   double condition_ = 0.0;
@@ -101,6 +116,7 @@ class BlockFlow final : public SplitFlow {
   // The folded fast clusters' bounds per output (the potentials' are pot_extra_).
   std::vector<double> cluster_out_;
   bool fold_clusters(double h);  // decides this step's folds; false: the step must be shorter
+  bool closed_clusters(double h);  // the 2x2 clusters' polynomials; false: the step must be shorter
 };
 
 }  // namespace neurospike

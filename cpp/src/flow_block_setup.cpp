@@ -81,6 +81,26 @@ bool cluster_scaling(const Block& b, Eigen::VectorXd& s, double& decay, double& 
   return false;
 }
 
+// A slow cluster's series takes steps of 1 / ||A_b||_inf, which its couplings above the
+// diagonal can set far below its eigenvalues: a Jordan block at 0 that the decomposition left
+// as [[0, 64], [0, 0]] would take 64 steps per unit of time where [[0, 1], [0, 0]] takes one.
+// The diagonal scaling s_i = 2^(-e i) (exact) with the smallest norm whose cost in condition
+// 2^(e (size - 1)) stays within 64; e = 0 (none) unless it halves the norm.
+int slow_scaling(const Block& b) {
+  double best = inf_norm_rows(b.matrix);
+  int best_e = 0;
+  for (int e = 1; e * (b.size - 1) <= 6; ++e) {
+    Eigen::VectorXd sc(b.size);
+    for (Eigen::Index i = 0; i < b.size; ++i) sc[i] = std::ldexp(1.0, -e * static_cast<int>(i));
+    const double nn = inf_norm_rows(sc.cwiseInverse().asDiagonal() * b.matrix * sc.asDiagonal());
+    if (nn <= 0.5 * best) {
+      best = nn;
+      best_e = e;
+    }
+  }
+  return best_e;
+}
+
 }  // namespace
 
 std::unique_ptr<Flow> BlockFlow::make(const System& system, Refusal& why) {
@@ -114,15 +134,15 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitF
   X_ = d.X;
   Xinv_ = d.Xinv;
   double worst_w = 1.0;  // the largest cond_1 of a fast pair's real basis or a cluster's scaling
-  // Fast clusters are folded once decayed (see cluster_scaling). With a disturbance (no
-  // particular solution of a cluster here) or where that fails, they stay in the series and set
-  // the step.
+  // Fast 2x2 clusters are in closed form, larger ones folded once decayed (see
+  // cluster_scaling). With a disturbance (no particular solution of a cluster here) or where
+  // folding fails, they stay in the series and set the step.
   std::vector<double> decay(blocks.size(), 0.0);
   std::vector<Eigen::VectorXd> scaling(blocks.size());
   bool clusters_ok = nall > nfast && !(signals_ && !sys_->disturbance.empty());
   for (std::size_t k = nfast; clusters_ok && k < nall; ++k) {
     const Block& b = blocks[order[k]];
-    if (b.kind != BlockKind::Cluster) continue;
+    if (b.kind != BlockKind::Cluster || b.size == 2) continue;  // a 2x2 one is in closed form
     // Folding costs the short steps of some 50 time constants after each kick: it pays only
     // against a cluster kFoldGain times faster than every other rate of the loop.
     const double rest = std::max(mu_max, k + 1 < order.size() ? speed(blocks[order[k + 1]]) : 0.0);
@@ -147,7 +167,18 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitF
     part.size = b.size;
     part.mat = mats_.size();
     Eigen::MatrixXd M = b.matrix;
-    if (fast[i] && b.kind == BlockKind::Cluster) {
+    if (fast[i] && b.kind == BlockKind::Cluster && b.size == 2) {
+      // In closed form (flow_block.hpp): A_b = mu I + N with N traceless, N^2 = eps2 I.
+      Closed cl;
+      cl.mu = 0.5 * (M(0, 0) + M(1, 1));
+      cl.n00 = 0.5 * (M(0, 0) - M(1, 1));
+      cl.n01 = M(0, 1);
+      cl.n10 = M(1, 0);
+      cl.eps2 = cl.n00 * cl.n00 + cl.n01 * cl.n10;
+      part.cluster = true;
+      part.slot = static_cast<int>(closed_.size());
+      closed_.push_back(cl);
+    } else if (fast[i] && b.kind == BlockKind::Cluster) {
       const Eigen::VectorXd& s = scaling[i];
       M = s.cwiseInverse().asDiagonal() * M * s.asDiagonal();
       X_.middleCols(b.offset, b.size) = X_.middleCols(b.offset, b.size) * s.asDiagonal();
@@ -155,6 +186,15 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitF
       part.cluster = true;
       part.decay = decay[i];
       folds_ = true;
+    } else if (!fast[i] && b.kind == BlockKind::Cluster) {
+      if (const int e = slow_scaling(b); e > 0) {
+        Eigen::VectorXd sc(b.size);
+        for (Eigen::Index r = 0; r < b.size; ++r) sc[r] = std::ldexp(1.0, -e * static_cast<int>(r));
+        M = sc.cwiseInverse().asDiagonal() * M * sc.asDiagonal();
+        X_.middleCols(b.offset, b.size) = X_.middleCols(b.offset, b.size) * sc.asDiagonal();
+        Xinv_.middleRows(b.offset, b.size) = sc.cwiseInverse().asDiagonal() * Xinv_.middleRows(b.offset, b.size);
+        worst_w = std::max(worst_w, std::ldexp(1.0, e * static_cast<int>(b.size - 1)));
+      }
     } else if (fast[i]) {
       FastMode md;
       md.col = b.offset;
@@ -190,7 +230,7 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitF
   max_step_ = slow > 0.0 ? 1.0 / slow : std::numeric_limits<double>::infinity();
 
   const std::size_t nm = modes_.size();
-  init_split(nm);
+  init_split(nm, closed_.size());
   for (const FastMode& md : modes_) lam_.push_back(md.lambda);
   Eigen::MatrixXd Cw(nw_, n_);
   for (Eigen::Index w = 0; w < nw_; ++w) Cw.row(w) = sys_->C.row(watched_[static_cast<std::size_t>(w)]);

@@ -10,7 +10,7 @@ namespace neurospike {
 
 using namespace flow_rules;
 
-void SplitFlow::init_split(std::size_t modes) {
+void SplitFlow::init_split(std::size_t modes, std::size_t clusters) {
   const std::size_t P = static_cast<std::size_t>(2 * K_pairs_), nw = static_cast<std::size_t>(nw_);
   for (Eigen::Index k = 0; k < K_pairs_; ++k)
     for (int l = 0; l < 2; ++l) delta_.push_back(sys_->pairs[static_cast<std::size_t>(k)].delta[l]);
@@ -24,7 +24,11 @@ void SplitFlow::init_split(std::size_t modes) {
   Ymag_.setZero(kMaxOrder + 1, nw_);
   exp_.assign(modes, 0);
   hom_.assign(modes, 0.0);
-  reserve_terms(modes);
+  reserve_terms(modes + clusters * kPolyTerms);
+  poly_.assign(clusters, PolySlot{});
+  const Eigen::Index width = static_cast<Eigen::Index>(clusters) * kPolyTerms;
+  polyc_.setZero(nw_, width);
+  polye_.setZero(static_cast<Eigen::Index>(P), width);
   forced_ = signals_ && !sys_->disturbance.empty();
 }
 
@@ -68,7 +72,7 @@ void SplitFlow::expand_potentials_impl(const std::int8_t* sign) {
     double bound = 0.0, fold = 0.0, fast0 = 0.0;
     if (d != 0.0) {
       const double scale = delta_[qi] + std::abs(k0[q]);
-      ExpTerm* terms = pot_terms_.data() + qi * nm;
+      ExpTerm* terms = pot_terms_.data() + qi * term_stride_;
       for (std::size_t j = 0; j < nm; ++j) {
         if (!exp_[j]) continue;
         // xi's fast part Re(D e^{lambda t}); its threshold function delta - xi has -D.
@@ -80,6 +84,32 @@ void SplitFlow::expand_potentials_impl(const std::int8_t* sign) {
         } else {
           terms[count++] = term(-D, lam_[j], h_);
           bound += a;
+        }
+      }
+      // A cluster's share e^{rho s} sum_j e_j s^j (rho = rate h), from the output's
+      // polynomial c by (rho + mu_q h) e_j + (j + 1) e_{j + 1} = drive h c_j, from the top:
+      // |rho| is far above mu_q h (a fast cluster), so the division is well conditioned.
+      for (std::size_t i = 0; i < poly_.size(); ++i) {
+        const PolySlot& ps = poly_[i];
+        if (ps.deg < 0) continue;
+        const double rho = ps.rate * h_;
+        const double den = rho + mu_[qi] * h_;
+        const Eigen::Index base = static_cast<Eigen::Index>(i) * kPolyTerms;
+        double next = 0.0;
+        for (int j = ps.deg; j >= 0; --j) {
+          const double e = (d * h_ * polyc_(src_[qi], base + j) - (j + 1) * next) / den;
+          polye_(q, base + j) = e;
+          next = e;
+        }
+        fast0 += polye_(q, base);
+        for (int j = 0; j <= ps.deg; ++j) {
+          const double e = polye_(q, base + j), a = std::abs(e);
+          if (a <= kFold * scale) {
+            fold += a;
+          } else {
+            terms[count++] = ExpTerm{rho, 0.0, -e, 0.0, j};
+            bound += a;
+          }
         }
       }
     }

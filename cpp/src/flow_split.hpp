@@ -24,8 +24,9 @@ class SplitFlow : public Flow {
   // and what was folded into it); returns the sum of the radii.
   virtual double output_tails(int p) = 0;
 
-  // Sizes the shared workspaces for `modes` fast-mode slots (lam_ and the subclass fill them).
-  void init_split(std::size_t modes);
+  // Sizes the shared workspaces for `modes` fast-mode slots (lam_ and the subclass fill them)
+  // and `clusters` slots of clusters in closed form (poly_).
+  void init_split(std::size_t modes, std::size_t clusters = 0);
   // An output's sign at the step's start from its value `full` against the magnitudes it is
   // formed from; at a zero (the search divides it out of a polynomial, which exponentials are
   // not) the step is shortened to `short_step`, if some exponential term is searched.
@@ -38,6 +39,18 @@ class SplitFlow : public Flow {
   std::vector<std::complex<double>> lam_;
   std::vector<char> exp_;
   std::vector<std::complex<double>> hom_;
+  // Fast clusters in closed form on a step (the block flow's 2x2 clusters, flow_block.hpp):
+  // slot i moves every event function by e^{rate h s} times a polynomial in s of degree deg
+  // (deg < 0: not on this step). Output w's coefficient j is polyc_(w, i * kPolyTerms + j),
+  // filled by the subclass; potential q's, its drive included, polye_(q, ...), filled by
+  // expand_potentials as the particular solution of xi' = -mu_q xi + drive y.
+  struct PolySlot {
+    double rate = 0.0;
+    int deg = -1;
+  };
+  static constexpr int kPolyTerms = 20;
+  std::vector<PolySlot> poly_;
+  Eigen::MatrixXd polyc_, polye_;
   // Potentials x slots: the output's share Cm(src, j) / (lambda_j + mu_q) a potential gains.
   Eigen::MatrixXcd Gq_;
   // Per potential (pair-major): threshold, drive under the current pattern, and a bound the

@@ -100,13 +100,28 @@ System fast_double_pole(double pole) {
 
 }  // namespace
 
-TEST(BlockFlow, FastJordanBlocksFoldOnceDecayed) {
-  // The double pole at -1e4 and -1e5 (affordable on the Taylor path): the same spikes, the
-  // same final state, in about 50 steps per spike (the short steps after each kick until the
-  // cluster has decayed) instead of 1.4e3 and 1.4e4.
+// The double integrator behind a triple actuator pole at -pole: a fast 3x3 Jordan block.
+System fast_triple_pole(double pole) {
+  System s = double_integrator(1.0);
+  s.A = Eigen::MatrixXd::Zero(5, 5);
+  s.A(0, 1) = s.A(1, 2) = 1.0;
+  for (int i = 2; i < 5; ++i) s.A(i, i) = -pole;
+  s.A(2, 3) = s.A(3, 4) = pole;
+  s.B = Eigen::MatrixXd::Zero(5, 1);
+  s.B(4, 0) = pole;
+  s.C = (Eigen::MatrixXd(1, 5) << 1, 1, 0, 0, 0).finished();
+  return s;
+}
+
+TEST(BlockFlow, FastJordanBlocksInClosedFormOrFoldedOnceDecayed) {
+  // The double pole at -1e4 and -1e5 (affordable on the Taylor path) is a 2x2 cluster in closed
+  // form: the same spikes, the same final state, in at most 4 steps per spike instead of 1.4e3
+  // and 1.4e4. The triple pole has no closed form here and is folded once decayed: about 50
+  // steps per spike (the short steps after each kick until the cluster has decayed).
+  for (int size : {2, 3})
   for (double pole : {1e4, 1e5}) {
-    const System s = fast_double_pole(pole);
-    const Eigen::VectorXd x0 = (Eigen::VectorXd(4) << 1.0, 0.0, 0.0, 0.0).finished();
+    const System s = size == 2 ? fast_double_pole(pole) : fast_triple_pole(pole);
+    const Eigen::VectorXd x0 = Eigen::VectorXd::Unit(s.A.rows(), 0);
     Simulator a(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Taylor));
     Simulator b(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Auto));
     ASSERT_TRUE(b.flow().method() == FlowMethod::Block) << pole;
@@ -120,8 +135,63 @@ TEST(BlockFlow, FastJordanBlocksFoldOnceDecayed) {
     }
     EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-10) << pole;
     EXPECT_LT(b.steps() * 20, a.steps()) << pole << ": " << b.steps() << " vs " << a.steps();
-    std::printf("double pole %g: %lld steps on the block path, %lld on the Taylor path, %zu spikes\n", pole,
-                b.steps(), a.steps(), b.spikes().size());
+    if (size == 2) {
+      EXPECT_LE(b.steps(), static_cast<long long>(4 * b.spikes().size())) << pole;
+    }
+    std::printf("%s pole %g: %lld steps on the block path, %lld on the Taylor path, %zu spikes\n",
+                size == 2 ? "double" : "triple", pole, b.steps(), a.steps(), b.spikes().size());
+  }
+}
+
+TEST(BlockFlow, FastClusterClosedFormMatchesTheMatrixExponential) {
+  // The double integrator behind two poles 2e-5 apart at -2e4 (a 2x2 cluster, its eigenvectors
+  // 1e-9 from parallel), or a double pole there, beside a slow real mode: the cluster is
+  // e^{mu t} (cosh(eps t) + sinh(eps t) / eps N) f0 at the step of the slow blocks, with power
+  // terms in the event functions.
+  for (double sep : {2e-5, 0.0}) {
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(5, 5);
+    A(0, 1) = 1.0;
+    A(1, 2) = 1.0;
+    A(2, 2) = -2e4;
+    A(2, 3) = 2e4;
+    A(3, 3) = -2e4 - sep;
+    A(4, 4) = -0.7;
+    A(0, 4) = 0.3;
+    A(4, 3) = 2.0;
+    System s;
+    s.A = A;
+    s.B = Eigen::MatrixXd::Ones(5, 1);
+    s.C = Eigen::MatrixXd::Ones(1, 5);
+    s.pairs = {pair(0.1, 0.5, 1e9)};
+    const auto f_owner = make_flow(s, FlowMethod::Block);
+    Flow& f = *f_owner;
+    ASSERT_TRUE(f.method() == FlowMethod::Block);
+    std::vector<double> z = {0.3, -1.2, 0.8, 2.0, 0.5, 0.0, 0.0};
+    Eigen::Matrix<double, 5, 1> x0;
+    for (int i = 0; i < 5; ++i) x0[i] = z[static_cast<std::size_t>(i)];
+    EXPECT_GT(f.max_step(), 0.1) << sep;
+    const double h = 0.7 * f.max_step();
+    f.expand_outputs(z.data(), h, false);
+    ASSERT_FALSE(f.shorter_step() < h) << sep;
+    f.expand_potentials(f.signs());
+    ASSERT_TRUE(f.refine());
+    int terms = 0;
+    double bound = 0.0;
+    const ExpTerm* t = f.output_terms(0, terms, bound);
+    ASSERT_GE(terms, 2) << sep;  // e^{mu s} (c0 + c1 s + ...)
+    int powers = 0;
+    for (int i = 0; i < terms; ++i) powers += t[i].k > 0;
+    EXPECT_GE(powers, 1) << sep;
+    for (double tau : {0.0, 1e-6, 1e-4, 1e-3, 0.25, 1.0}) {
+      std::vector<double> out(z.size());
+      f.evaluate(tau, out.data());
+      using M5 = Eigen::Matrix<long double, 5, 5>;
+      const Eigen::Matrix<long double, 5, 1> exact =
+          (M5(A.cast<long double>()) * static_cast<long double>(h * tau)).exp() * x0.cast<long double>();
+      for (int i = 0; i < 5; ++i)
+        EXPECT_NEAR(out[static_cast<std::size_t>(i)], static_cast<double>(exact[i]), 1e-15 * x0.cwiseAbs().sum())
+            << sep << " " << tau << " " << i;
+    }
   }
 }
 

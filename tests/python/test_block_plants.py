@@ -45,6 +45,15 @@ def double_integrator_double_pole(pole):
     return ns.Plant(A, [[0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0]])
 
 
+def double_integrator_close_poles(pole, sep):
+    """The double integrator behind two actuator poles -pole and -pole (1 + sep) in series:
+    with pole sep <= 0.1 a fast 2x2 cluster (its eigenvectors about sep from parallel; the
+    oracle's clusters are 0.1 wide) whose eigenvalues differ, so its closed form has cosh and sinh terms beyond the Jordan block's
+    1 + N t."""
+    A = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, -pole, pole], [0.0, 0.0, 0.0, -pole * (1 + sep)]]
+    return ns.Plant(A, [[0.0], [0.0], [0.0], [pole * (1 + sep)]], [[1.0, 1.0, 0.0, 0.0]])
+
+
 def near_defective(sep):
     """Eigenvalues -1 and -1 - sep of a triangular A: cond(V) about 2 / sep."""
     return ns.Plant([[-1.0, 1.0], [0.0, -1.0 - sep]], [[0.0], [1.0]], [[1.0, 0.0]])
@@ -117,6 +126,8 @@ CASES = {
     "double_integrator_fast_pair": (double_integrator_fast_pair(), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "double_pole_1e5": (double_integrator_double_pole(1e5), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "double_pole_1e6": (double_integrator_double_pole(1e6), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
+    "close_poles_1e5": (double_integrator_close_poles(1e5, 1e-6), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
+    "close_poles_1e6": (double_integrator_close_poles(1e6, 5e-8), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "near_defective_3e-4_taylor": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
     "near_defective_5e-4_taylor": (near_defective(5e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
     "near_defective_3e-4_auto": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "auto", None),
@@ -195,7 +206,8 @@ def test_the_flows_taken():
         assert sim.flow == "block"
         assert sim.flow_declined.startswith(("defective", "ill-conditioned")), sim.flow_declined
     assert flows["double_integrator_fast_pair"].flow == "block"
-    assert flows["double_pole_1e5"].flow == flows["double_pole_1e6"].flow == "block"
+    for name in ("double_pole_1e5", "double_pole_1e6", "close_poles_1e5", "close_poles_1e6"):
+        assert flows[name].flow == "block", name
     assert flows["spring_chain_1e6"].flow == "modal"
     assert all(flows[name].flow == "block" for name in CASES if name.endswith("_block"))
     with pytest.raises(ValueError, match="defective"):
@@ -217,3 +229,14 @@ def test_double_integrator_costs_what_a_diagonalisable_plant_costs():
     costs = [_steps_per_spike(f"double_integrator_{p}") for p in ("1e3", "1e4", "1e6")]
     assert max(costs) <= 3 * min(costs)
     assert max(costs) <= 3 * max(chain, 1.0)
+
+
+def test_fast_jordan_blocks_cost_what_a_fast_pole_costs():
+    # A fast double pole, or two fast poles 0.1 and 0.05 apart, is a 2x2 cluster carried in closed form,
+    # e^{lambda t} times a polynomial, at the step of the slow blocks: as many steps per spike
+    # as behind one fast pole (each about 2.4). Folded once decayed instead, the double pole
+    # took 54 and 57 steps per spike at -1e5 and -1e6 (the short steps of some 45 time
+    # constants after each kick).
+    single = max(_steps_per_spike(f"double_integrator_{p}") for p in ("1e3", "1e4", "1e6"))
+    for name in ("double_pole_1e5", "double_pole_1e6", "close_poles_1e5", "close_poles_1e6"):
+        assert _steps_per_spike(name) <= 1.5 * single, name
