@@ -418,6 +418,17 @@ def double_pole(pole: float):
             [1.0, 0.0, 0.0, 0.0], 1.0)
 
 
+def triple_pole(pole: float):
+    """The double integrator behind three equal actuator poles at -pole: a fast 3x3 Jordan block."""
+    A = np.zeros((5, 5))
+    A[0, 1] = A[1, 2] = 1.0
+    A[2, 2] = A[3, 3] = A[4, 4] = -pole
+    A[2, 3] = A[3, 4] = pole
+    B = np.zeros((5, 1))
+    B[4, 0] = pole
+    return ns.Plant(A, B, [[1.0, 1.0, 0.0, 0.0, 0.0]]), [STRUCTURED_PAIR], [1.0, 0.0, 0.0, 0.0, 0.0], 1.0
+
+
 def near_defective(pole: float):
     """Eigenvalues -1 and -1 - 3e-4 (cond(V) ~ 7e3) behind an actuator pole at -pole."""
     A = [[-1.0, 1.0, 0.3], [0.0, -1.0 - 3e-4, 1.0], [0.0, 0.0, -pole]]
@@ -439,6 +450,7 @@ STRUCTURED = {
     "double integrator, pole -1e6": lambda: double_integrator(1e6),
     "double integrator, double pole -1e5": lambda: double_pole(1e5),
     "double integrator, double pole -1e6": lambda: double_pole(1e6),
+    "double integrator, triple pole -1e5": lambda: triple_pole(1e5),
     "near-defective pair, pole -1e4": lambda: near_defective(1e4),
     "spring chain, pole -1e6": lambda: spring_chain_actuated(1e6),
 }

@@ -99,11 +99,8 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
     double total = slow_mag;
     for (std::size_t j = 0; j < modes_.size(); ++j)
       if (exp_[j]) total += mag(Cm_(w, static_cast<Eigen::Index>(j)) * hom_[j]);
-    for (const Part& part : parts_) {
-      if (part.slot < 0 || poly_[static_cast<std::size_t>(part.slot)].deg < 0) continue;
-      const Closed& cl = closed_[static_cast<std::size_t>(part.slot)];
-      total += Cf_abs_.row(w).segment<2>(part.offset).dot(cl.a0.cwiseAbs() + cl.a1.cwiseAbs());
-    }
+    for (std::size_t c = 0; c < poly_.size(); ++c)
+      if (poly_[c].deg >= 0) total += cmag_(w, static_cast<Eigen::Index>(c));
     int count = 0;
     double bound = 0.0, fold = 0.0;
     ExpTerm* terms = out_terms_.data() + wi * term_stride_;
@@ -124,7 +121,7 @@ void BlockFlow::expand_outputs(const double* z, double h, bool continued) {
       const Eigen::Index base = static_cast<Eigen::Index>(c) * kPolyTerms;
       fast0 += polyc_(w, base);
       for (int j = 0; j <= ps.deg; ++j) {
-        const double u = polyc_(w, base + j), a = std::abs(u);
+        const double u = polyc_(w, base + j), a = std::abs(u) * ps.peak[j];
         if (a <= kFold * total) {
           fold += a;
         } else {
@@ -159,13 +156,15 @@ bool BlockFlow::fold_clusters(double h) {
   std::fill(cluster_out_.begin(), cluster_out_.end(), 0.0);
   std::fill(pot_extra_.begin(), pot_extra_.end(), 0.0);
   bool any = false;
-  for (const Part& part : parts_) any = any || (part.cluster && part.slot < 0 && part.norm * h > 1.0);
+  for (const Part& part : parts_) any = any || (part.cluster && part.norm * h > 1.0 && !closed_now(part, h));
   if (!any) return true;
   // Every event function's scale at the start: the magnitudes its value is formed from.
   const Eigen::VectorXd fa = f0_.cwiseAbs();
   for (std::size_t i = 0; i < parts_.size(); ++i) {
     const Part& part = parts_[i];
-    if (!part.cluster || part.slot >= 0 || part.norm * h <= 1.0) continue;  // in the series on this step
+    // In the series on this step, or in closed form.
+    if (!part.cluster || part.norm * h <= 1.0 || closed_now(part, h)) continue;
+    exp_part_[i] = 0;
     // |y_b(t)| <= ||Cf_b||_1 ||f_b||_inf for all t >= 0, and its integral up to that / decay.
     const double fn = fa.segment(part.offset, part.size).maxCoeff();
     bool negligible = true;
@@ -179,9 +178,11 @@ bool BlockFlow::fold_clusters(double h) {
       const double share = Cf_abs_.row(src_[qi]).segment(part.offset, part.size).sum() * fn / part.decay;
       negligible = share <= kFold * (delta_[qi] + std::abs(z_xi[q]));
     }
-    if (!negligible) {
-      // Until it has decayed, the cluster is carried by the series of steps it allows.
-      shorter_ = std::min(shorter_, std::nextafter(1.0 / part.norm, 0.0));
+    if (!(part.decay > 0.0) || !negligible) {
+      // Until it has decayed, the cluster is carried by the series of steps it allows, or by
+      // its closed form on the steps that one allows.
+      const double rate = part.slot >= 0 ? closed_rate(closed_[static_cast<std::size_t>(part.slot)]) : part.norm;
+      shorter_ = std::min(shorter_, std::nextafter(1.0 / rate, 0.0));
       continue;
     }
     exp_part_[i] = 1;
@@ -202,36 +203,86 @@ bool BlockFlow::closed_clusters(double h) {
     Closed& cl = closed_[c];
     PolySlot& ps = poly_[c];
     ps.deg = -1;
-    if (!exp_part_[i]) continue;  // in the series on this step
-    cl.kappa = cl.eps2 * h * h;
-    if (!(std::abs(cl.kappa) <= 1.0)) {
-      // The polynomial needs |eps h| <= 1: a cluster's eigenvalues are close, so this step is
-      // still far longer than the series' 1 / ||A_b||.
-      shorter_ = std::min(shorter_, std::nextafter(1.0 / std::sqrt(std::abs(cl.eps2)), 0.0));
-      continue;
+    // In the series on this step, or (fold_clusters) folded: the polynomial needs |eps h| <= 1
+    // (2x2) or h ||N||_w <= 1, which a cluster's close eigenvalues allow on steps several times
+    // the series' 1 / ||A_b||.
+    if (!exp_part_[i] || !closed_now(part, h)) continue;
+    const bool two = cl.size == 2;
+    double rest = 0.0;  // the polynomial's rest: in |output| per |Cf_b| (2x2) or per ||.||_w
+    if (two) {
+      cl.kappa = cl.eps2 * h * h;
+      cl.a0 = f0_.segment<2>(part.offset);
+      cl.a1 = h * Eigen::Vector2d(cl.n00 * cl.a0[0] + cl.n01 * cl.a0[1], cl.n10 * cl.a0[0] - cl.n00 * cl.a0[1]);
+      // cosh and sinh to the order 2 M - 1 where q_M = |kappa|^M / (2M)! <= 2^-60; the rest
+      // of each is at most 2 q_M (their ratios are below 1/12 for |kappa| <= 1), M <= 10.
+      const double ak = std::abs(cl.kappa);
+      int M = 1;
+      double qM = 0.5 * ak;
+      while (qM > 0x1p-60) {
+        qM *= ak / ((2.0 * M + 1.0) * (2.0 * M + 2.0));
+        ++M;
+      }
+      cl.terms = M;
+      cl.deg = 2 * M - 1;
+      rest = 2.0 * qM;
+    } else {
+      // g_m = (h / m) N g_(m-1), u_m = W^-1 g_m: ||u_(m+1)||_inf <= nu / (m + 1) ||u_m||_inf with
+      // nu = h ||N||_w <= 1, so the rest after g_D is at most 2 nu / (D + 1) ||u_D||_inf.
+      const Eigen::Index k = cl.size;
+      const double nu = h * cl.nw;
+      cl.G.col(0) = f0_.segment(part.offset, k);
+      cl.U.col(0) = cl.G.col(0).cwiseAbs();
+      const double u0 = cl.G.col(0).cwiseQuotient(cl.w).cwiseAbs().maxCoeff();
+      double last = u0;
+      int D = 0;
+      for (int m = 1; m < kPolyTerms && last > 0.0 && 2.0 * nu / m * last > 0x1p-60 * u0; ++m) {
+        const double hm = h / m;
+        cl.G.col(m).noalias() = hm * (cl.N * cl.G.col(m - 1));
+        cl.U.col(m).noalias() = hm * (cl.absN * cl.U.col(m - 1));
+        last = cl.G.col(m).cwiseQuotient(cl.w).cwiseAbs().maxCoeff();
+        D = m;
+      }
+      cl.deg = D;
+      rest = 2.0 * nu / (D + 1) * last;
     }
-    cl.a0 = f0_.segment<2>(part.offset);
-    cl.a1 = h * Eigen::Vector2d(cl.n00 * cl.a0[0] + cl.n01 * cl.a0[1], cl.n10 * cl.a0[0] - cl.n00 * cl.a0[1]);
-    // cosh and sinh to the order 2 M - 1 where q_M = |kappa|^M / (2M)! <= 2^-60; the rest
-    // of each is at most 2 q_M (their ratios are below 1/12 for |kappa| <= 1), M <= 10.
-    const double ak = std::abs(cl.kappa);
-    int M = 1;
-    double qM = 0.5 * ak;
-    while (qM > 0x1p-60) {
-      qM *= ak / ((2.0 * M + 1.0) * (2.0 * M + 2.0));
-      ++M;
-    }
-    cl.terms = M;
     ps.rate = cl.mu;
-    ps.deg = 2 * M - 1;
+    ps.deg = cl.deg;
+    const double rho = cl.mu * h;
+    for (int j = 0; j <= cl.deg; ++j) {
+      // sup s^j e^{rho s} on [0, 1]: (j / (e |rho|))^j at s = j / |rho| when inside.
+      const double s = std::min(1.0, j / -rho);
+      ps.peak[j] = (1.0 + 64.0 * kEps) * std::pow(s, j) * std::exp(rho * s);
+    }
     const Eigen::Index base = static_cast<Eigen::Index>(c) * kPolyTerms;
     for (Eigen::Index w = 0; w < nw_; ++w) {
-      const double y0 = Cf_.row(w).segment<2>(part.offset).dot(cl.a0);
-      const double y1 = Cf_.row(w).segment<2>(part.offset).dot(cl.a1);
-      polyc_(w, base) = y0;
-      polyc_(w, base + 1) = y1;
-      for (int j = 2; j <= ps.deg; ++j) polyc_(w, base + j) = polyc_(w, base + j - 2) * cl.kappa / (j * (j - 1.0));
-      const double tail = 2.0 * qM * (std::abs(y0) + std::abs(y1));
+      const auto cf = Cf_.row(w).segment(part.offset, part.size);
+      const auto cfa = Cf_abs_.row(w).segment(part.offset, part.size);
+      double bound, mag = 0.0;  // mag: the magnitudes summed into the terms, at their sizes
+      if (two) {
+        const double y0 = cf.dot(cl.a0), y1 = cf.dot(cl.a1);
+        polyc_(w, base) = y0;
+        polyc_(w, base + 1) = y1;
+        double m0 = cfa.dot(cl.a0.cwiseAbs()), m1 = cfa.dot(cl.a1.cwiseAbs());
+        mag = m0 * ps.peak[0] + m1 * ps.peak[1];
+        for (int j = 2; j <= cl.deg; ++j) {
+          const double f = cl.kappa / (j * (j - 1.0));
+          polyc_(w, base + j) = polyc_(w, base + j - 2) * f;
+          double& mj = (j % 2 == 0) ? m0 : m1;
+          mj *= std::abs(f);
+          mag += mj * ps.peak[j];
+        }
+        bound = rest * (std::abs(y0) + std::abs(y1));
+      } else {
+        for (int j = 0; j <= cl.deg; ++j) {
+          polyc_(w, base + j) = cf.dot(cl.G.col(j));
+          mag += cfa.dot(cl.U.col(j)) * ps.peak[j];
+        }
+        bound = rest * cfa.dot(cl.w);
+      }
+      // As for every other part of an event function, the rounding of the coefficients is the
+      // search's (against these magnitudes); the enclosure holds what the polynomial leaves out.
+      cmag_(w, static_cast<Eigen::Index>(c)) = mag;
+      const double tail = bound;
       cluster_out_[static_cast<std::size_t>(w)] += tail;
       // A potential integrates the output over at most h.
       for (Eigen::Index q = 0; q < 2 * K_pairs_; ++q)
@@ -331,9 +382,16 @@ void BlockFlow::evaluate(double tau, double* z) const {
   for (std::size_t i = 0; i < parts_.size(); ++i) {
     const Part& part = parts_[i];
     if (!part.cluster || !exp_part_[i]) continue;
-    if (part.slot >= 0) {
-      // e^{mu t} (cosh(eps t) f0 + sinh(eps t) / eps N f0), as the event functions' polynomials.
+    if (part.slot >= 0 && poly_[static_cast<std::size_t>(part.slot)].deg >= 0) {
       const Closed& cl = closed_[static_cast<std::size_t>(part.slot)];
+      if (cl.size > 2) {
+        // e^{mu t} sum_m G_m tau^m, the event functions' polynomials.
+        Eigen::VectorXd v = cl.G.col(cl.deg);
+        for (int m = cl.deg - 1; m >= 0; --m) v = v * tau + cl.G.col(m);
+        f_eval_.segment(part.offset, part.size) = std::exp(cl.mu * t) * v;
+        continue;
+      }
+      // e^{mu t} (cosh(eps t) f0 + sinh(eps t) / eps N f0), as the event functions' polynomials.
       const double x = cl.kappa * tau * tau;
       double ch = 0.0, sh = 0.0;
       for (int m = cl.terms - 1; m >= 0; --m) {

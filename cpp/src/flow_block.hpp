@@ -20,14 +20,15 @@ namespace neurospike {
 // (O(sum size_b^2) per order instead of O(n^2)); a fast block of one real eigenvalue or one
 // complex pair is a mode in closed form, carried by its decaying exponential exactly as the
 // modal flow carries it (flow_modal.hpp), so that the step is set by the slow blocks and the
-// leaks. A fast 2x2 cluster (a double pole far out, a Jordan block, two close real poles) is
-// A_b = mu I + N with N^2 = eps^2 I, so e^{A_b t} = e^{mu t} (cosh(eps t) I + sinh(eps t) / eps N):
-// on a step with |eps h| <= 1 that is e^{mu t} times a short polynomial in t, which the search
-// takes as power terms (roots.hpp), exactly, at any step. A larger fast cluster has no such
-// form here: it is in the series on the short steps it allows until its whole future share of
-// every event function is below the fold threshold, then folded into their enclosures and moved
-// in closed form (e^{A_b t}) by evaluate, so that it costs a few dozen short steps per kick
-// instead of setting the step.
+// leaks. A fast cluster of real eigenvalues (a repeated pole far out, a Jordan block, close
+// real poles) is A_b = mu I + N with N small against the step where A_b is not: e^{A_b t} is
+// e^{mu t} times e^{N t}, a short polynomial in t on a step with h ||N|| <= 1 (in a weighted
+// norm; for a 2x2 one, N^2 = eps^2 I and the polynomial is cosh(eps t) I + sinh(eps t) / eps N
+// with |eps h| <= 1), which the search takes as power terms (roots.hpp), exactly, at any step.
+// A fast cluster whose N is not that small (spread or non-normal eigenvalues) is in the series
+// on the short steps it allows until its whole future share of every event function is below
+// the fold threshold, then folded into their enclosures and moved in closed form (e^{A_b t})
+// by evaluate, so that it costs a few dozen short steps per kick instead of setting the step.
 // Runs in the caller's coordinates (the balancing is inside X), so nothing is scaled.
 class BlockFlow final : public SplitFlow {
  public:
@@ -69,16 +70,23 @@ class BlockFlow final : public SplitFlow {
     int mode = -1;
     bool cluster = false;
     double decay = 0.0;
-    int slot = -1;  // a fast 2x2 cluster in closed form: its index in closed_ and poly_
+    int slot = -1;  // a fast cluster in closed form: its index in closed_ and poly_
   };
-  // A fast 2x2 cluster A_b = mu I + N, N = [[n00, n01], [n10, -n00]], N^2 = eps2 I; on a step
-  // in closed form: its start f0 (a0) and h N f0 (a1), kappa = eps2 h^2 and the number of
-  // terms m of cosh and sinh kept (degree 2 m - 1).
+  // A fast cluster in closed form, A_b = mu I + N (mu its mean eigenvalue). A 2x2 one has
+  // N = [[n00, n01], [n10, -n00]], N^2 = eps2 I: on a step, its start f0 (a0) and h N f0 (a1),
+  // kappa = eps2 h^2 and the number of terms of cosh and sinh kept (degree 2 terms - 1). A
+  // larger one is e^{mu t} times the series of e^{N t} f0 (coefficients G, their magnitudes U),
+  // its rest bounded in the norm weighted by w (powers of two), in which ||W^-1 N W||_inf = nw.
   struct Closed {
+    Eigen::Index size = 2;
     double mu = 0.0, n00 = 0.0, n01 = 0.0, n10 = 0.0, eps2 = 0.0;
     Eigen::Vector2d a0 = Eigen::Vector2d::Zero(), a1 = Eigen::Vector2d::Zero();
     double kappa = 0.0;
     int terms = 0;
+    Eigen::MatrixXd N, absN, G, U;
+    Eigen::VectorXd w;
+    double nw = 0.0;
+    int deg = 0;
   };
   // A fast block as a mode: phi = f[col] (+ i f[col + 1] for a pair), phi' = lambda phi.
   struct FastMode {
@@ -91,6 +99,7 @@ class BlockFlow final : public SplitFlow {
   std::vector<double> mats_;
   std::vector<FastMode> modes_;
   std::vector<Closed> closed_;
+  Eigen::MatrixXd cmag_;  // nw x closed clusters: the magnitudes each one's terms are formed from
   bool fast_cluster_ = false;
   bool folds_ = false;  // some fast cluster is folded once it has decayed
   double condition_ = 0.0;
@@ -115,8 +124,16 @@ class BlockFlow final : public SplitFlow {
   std::vector<std::complex<double>> P0_, P1_;
   // The folded fast clusters' bounds per output (the potentials' are pot_extra_).
   std::vector<double> cluster_out_;
+  // The closed form of a fast cluster's matrix M (||M||_inf = norm) into cl; false where it
+  // would not lengthen the step (see flow_block_setup.cpp).
+  static bool closed_form(const Eigen::MatrixXd& M, double norm, Closed& cl);
+  // A closed cluster's rate: the closed form takes steps up to its inverse.
+  static double closed_rate(const Closed& cl) { return cl.size == 2 ? std::sqrt(std::abs(cl.eps2)) : cl.nw; }
+  bool closed_now(const Part& part, double h) const {
+    return part.slot >= 0 && closed_rate(closed_[static_cast<std::size_t>(part.slot)]) * h <= 1.0;
+  }
   bool fold_clusters(double h);  // decides this step's folds; false: the step must be shorter
-  bool closed_clusters(double h);  // the 2x2 clusters' polynomials; false: the step must be shorter
+  bool closed_clusters(double h);  // the closed clusters' polynomials; false: the step must be shorter
 };
 
 }  // namespace neurospike

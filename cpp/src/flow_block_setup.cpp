@@ -103,6 +103,42 @@ int slow_scaling(const Block& b) {
 
 }  // namespace
 
+// A fast cluster's closed form (flow_block.hpp): A_b = mu I + N; for 2x2, N^2 = eps2 I; for a
+// larger one the weights w_i = 2^(-e i) (exact) that make ||W^-1 N W||_inf smallest with a
+// spread 2^(e (size - 1)) of at most 2^20: only the bound of the series' rest uses them, which
+// the spread makes that much more pessimistic (a few more terms of the series cover it). True
+// when that norm is at most a quarter of ||A_b||_inf (the closed form's step 4x the series').
+bool BlockFlow::closed_form(const Eigen::MatrixXd& M, double norm, Closed& cl) {
+  const Eigen::Index k = M.rows();
+  cl.size = k;
+  cl.mu = M.trace() / static_cast<double>(k);
+  if (!(cl.mu < 0.0)) return false;
+  if (k == 2) {
+    cl.mu = 0.5 * (M(0, 0) + M(1, 1));
+    cl.n00 = 0.5 * (M(0, 0) - M(1, 1));
+    cl.n01 = M(0, 1);
+    cl.n10 = M(1, 0);
+    cl.eps2 = cl.n00 * cl.n00 + cl.n01 * cl.n10;
+    return true;
+  }
+  cl.N = M;
+  cl.N.diagonal().array() -= cl.mu;
+  cl.absN = cl.N.cwiseAbs();
+  cl.nw = std::numeric_limits<double>::infinity();
+  for (int e = 0; e * (k - 1) <= 20; ++e) {
+    Eigen::VectorXd w(k);
+    for (Eigen::Index i = 0; i < k; ++i) w[i] = std::ldexp(1.0, -e * static_cast<int>(i));
+    const double nn = inf_norm_rows(w.cwiseInverse().asDiagonal() * cl.absN * w.asDiagonal());
+    if (nn < cl.nw) {
+      cl.nw = nn;
+      cl.w = w;
+    }
+  }
+  cl.G.setZero(k, kPolyTerms);
+  cl.U.setZero(k, kPolyTerms);
+  return cl.nw <= 0.25 * norm;
+}
+
 std::unique_ptr<Flow> BlockFlow::make(const System& system, Refusal& why) {
   const std::shared_ptr<const BlockDecomposition> d = system.decompositions->blocks(system.A);
   if (d->info != BlockInfo::Success) {
@@ -134,25 +170,32 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitF
   X_ = d.X;
   Xinv_ = d.Xinv;
   double worst_w = 1.0;  // the largest cond_1 of a fast pair's real basis or a cluster's scaling
-  // Fast 2x2 clusters are in closed form, larger ones folded once decayed (see
-  // cluster_scaling). With a disturbance (no particular solution of a cluster here) or where
-  // folding fails, they stay in the series and set the step.
+  // Fast clusters are in closed form where their spread is small against the step (see
+  // closed_form), and folded once decayed on the steps where it is not (see cluster_scaling).
+  // With a disturbance (no particular solution of a cluster here), or where neither applies,
+  // they stay in the series and set the step.
   std::vector<double> decay(blocks.size(), 0.0);
   std::vector<Eigen::VectorXd> scaling(blocks.size());
   bool clusters_ok = nall > nfast && !(signals_ && !sys_->disturbance.empty());
+  std::vector<Closed> closed(blocks.size());
+  std::vector<char> in_closed_form(blocks.size(), 0);
   for (std::size_t k = nfast; clusters_ok && k < nall; ++k) {
     const Block& b = blocks[order[k]];
-    if (b.kind != BlockKind::Cluster || b.size == 2) continue;  // a 2x2 one is in closed form
+    if (b.kind != BlockKind::Cluster) continue;
+    const bool closed_ok = closed_form(b.matrix, speed(b), closed[order[k]]);
+    in_closed_form[order[k]] = closed_ok;
     // Folding costs the short steps of some 50 time constants after each kick: it pays only
-    // against a cluster kFoldGain times faster than every other rate of the loop.
+    // against a cluster kFoldGain times faster than every other rate of the loop. A cluster in
+    // closed form is folded only on the steps too long for its closed form, where it can be.
     const double rest = std::max(mu_max, k + 1 < order.size() ? speed(blocks[order[k + 1]]) : 0.0);
-    if (!(speed(b) >= kFoldGain * rest)) {
+    double cond = 1.0;
+    const bool fold_ok = speed(b) >= kFoldGain * rest && cluster_scaling(b, scaling[order[k]], decay[order[k]], cond);
+    if (!fold_ok) decay[order[k]] = 0.0;
+    if (fold_ok) worst_w = std::max(worst_w, cond);
+    if (!closed_ok && !fold_ok) {
       clusters_ok = false;
       break;
     }
-    double cond = 1.0;
-    clusters_ok = cluster_scaling(b, scaling[order[k]], decay[order[k]], cond);
-    worst_w = std::max(worst_w, cond);
   }
   const std::size_t taken = clusters_ok ? nall : nfast;
   fast_cluster_ = nall > taken;
@@ -167,25 +210,22 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitF
     part.size = b.size;
     part.mat = mats_.size();
     Eigen::MatrixXd M = b.matrix;
-    if (fast[i] && b.kind == BlockKind::Cluster && b.size == 2) {
-      // In closed form (flow_block.hpp): A_b = mu I + N with N traceless, N^2 = eps2 I.
+    if (fast[i] && b.kind == BlockKind::Cluster) {
+      part.cluster = true;
+      if (decay[i] > 0.0) {
+        const Eigen::VectorXd& s = scaling[i];
+        M = s.cwiseInverse().asDiagonal() * M * s.asDiagonal();
+        X_.middleCols(b.offset, b.size) = X_.middleCols(b.offset, b.size) * s.asDiagonal();
+        Xinv_.middleRows(b.offset, b.size) = s.cwiseInverse().asDiagonal() * Xinv_.middleRows(b.offset, b.size);
+        part.decay = decay[i];
+        folds_ = true;
+      }
+      // The closed form of the matrix as the flow runs it (scaled for folding or not).
       Closed cl;
-      cl.mu = 0.5 * (M(0, 0) + M(1, 1));
-      cl.n00 = 0.5 * (M(0, 0) - M(1, 1));
-      cl.n01 = M(0, 1);
-      cl.n10 = M(1, 0);
-      cl.eps2 = cl.n00 * cl.n00 + cl.n01 * cl.n10;
-      part.cluster = true;
-      part.slot = static_cast<int>(closed_.size());
-      closed_.push_back(cl);
-    } else if (fast[i] && b.kind == BlockKind::Cluster) {
-      const Eigen::VectorXd& s = scaling[i];
-      M = s.cwiseInverse().asDiagonal() * M * s.asDiagonal();
-      X_.middleCols(b.offset, b.size) = X_.middleCols(b.offset, b.size) * s.asDiagonal();
-      Xinv_.middleRows(b.offset, b.size) = s.cwiseInverse().asDiagonal() * Xinv_.middleRows(b.offset, b.size);
-      part.cluster = true;
-      part.decay = decay[i];
-      folds_ = true;
+      if (in_closed_form[i] && closed_form(M, inf_norm_rows(M), cl)) {
+        part.slot = static_cast<int>(closed_.size());
+        closed_.push_back(cl);
+      }
     } else if (!fast[i] && b.kind == BlockKind::Cluster) {
       if (const int e = slow_scaling(b); e > 0) {
         Eigen::VectorXd sc(b.size);
@@ -231,6 +271,7 @@ BlockFlow::BlockFlow(const System& system, const BlockDecomposition& d) : SplitF
 
   const std::size_t nm = modes_.size();
   init_split(nm, closed_.size());
+  cmag_.setZero(nw_, static_cast<Eigen::Index>(closed_.size()));
   for (const FastMode& md : modes_) lam_.push_back(md.lambda);
   Eigen::MatrixXd Cw(nw_, n_);
   for (Eigen::Index w = 0; w < nw_; ++w) Cw.row(w) = sys_->C.row(watched_[static_cast<std::size_t>(w)]);

@@ -103,7 +103,7 @@ void SplitFlow::expand_potentials_impl(const std::int8_t* sign) {
         }
         fast0 += polye_(q, base);
         for (int j = 0; j <= ps.deg; ++j) {
-          const double e = polye_(q, base + j), a = std::abs(e);
+          const double e = polye_(q, base + j), a = std::abs(e) * ps.peak[j];
           if (a <= kFold * scale) {
             fold += a;
           } else {

@@ -44,11 +44,13 @@ class SplitFlow : public Flow {
   // (deg < 0: not on this step). Output w's coefficient j is polyc_(w, i * kPolyTerms + j),
   // filled by the subclass; potential q's, its drive included, polye_(q, ...), filled by
   // expand_potentials as the particular solution of xi' = -mu_q xi + drive y.
+  static constexpr int kPolyTerms = 20;
   struct PolySlot {
     double rate = 0.0;
     int deg = -1;
+    // sup of s^j e^{rate h s} on [0, 1]: a power's coefficient is far above its term's size.
+    double peak[kPolyTerms] = {};
   };
-  static constexpr int kPolyTerms = 20;
   std::vector<PolySlot> poly_;
   Eigen::MatrixXd polyc_, polye_;
   // Potentials x slots: the output's share Cm(src, j) / (lambda_j + mu_q) a potential gains.

@@ -347,6 +347,14 @@ struct TermBounds {
   bool oscillating = false;  // an oscillating term was evaluated: f(b) needs another pass
 };
 
+// sup of s^k e^{r s} on [a, b] (k > 0, r <= 0): at the peak k / |r| when inside, else at the
+// nearer end; a little above the computed value, so that rounding cannot make it too small.
+inline double sup_power(int k, double r, double a, double b) {
+  const double peak = r < 0.0 ? k / -r : std::numeric_limits<double>::infinity();
+  const double s = std::clamp(peak, a, b);
+  return (1.0 + 64.0 * kEps) * ipow(s, k) * exp_rx(r, s);
+}
+
 // A real term with a power, g = a s^k e^{r s}, on [a, b]: it is monotone but for one extremum
 // at k / |r| and its derivative but for two, at (k +- sqrt k) / |r| (the zeros of g''), so
 // the ranges are those of the values at the ends and at these points where inside.
@@ -393,13 +401,19 @@ TermBounds term_bounds(const ExpTerm* t, int n, double a, double b, double h, do
       continue;
     }
     const double Ea = exp_rx(g.r, a);
-    const double m0 = rho * Ea, m1 = m0 * k;  // sup |g|, sup |g'| on [a, b]
-    tb.mag += m0;
-    tb.dmag += m1;
     if (g.k > 0) {
+      // sup |g| and sup |g'| <= |a| (k s^(k-1) + |r| s^k) e^{r s} on [a, b], from the sups of
+      // the powers: the coefficient of a power is far above its term's size (by about |r|^k).
+      const double S = sup_power(g.k, g.r, a, b);
+      const double S1 = g.k > 1 ? sup_power(g.k - 1, g.r, a, b) : (1.0 + 64.0 * kEps) * Ea;
+      tb.mag += rho * S;
+      tb.dmag += rho * (g.k * S1 + std::abs(g.r) * S);
       power_bounds(g, a, b, Ea, tb);
       continue;
     }
+    const double m0 = rho * Ea, m1 = m0 * k;  // sup |g|, sup |g'| on [a, b]
+    tb.mag += m0;
+    tb.dmag += m1;
     if (g.w == 0.0) {
       // Monotone: the range is that of the end values, and so is the derivative's.
       const double Eb = exp_rx(g.r, b);

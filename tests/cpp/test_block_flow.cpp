@@ -100,47 +100,73 @@ System fast_double_pole(double pole) {
 
 }  // namespace
 
-// The double integrator behind a triple actuator pole at -pole: a fast 3x3 Jordan block.
-System fast_triple_pole(double pole) {
+namespace {
+
+// The double integrator behind k actuator poles in series at -pole (1 + spread j), j = 0 ..
+// k - 1, coupled by `coupling` (unit DC gain): with spread 0 a fast k x k Jordan block; with
+// a spread, k close poles that the strong coupling keeps in one cluster.
+System fast_poles(double pole, int k, double spread = 0.0, double coupling = -1.0) {
+  if (coupling < 0.0) coupling = pole;
   System s = double_integrator(1.0);
-  s.A = Eigen::MatrixXd::Zero(5, 5);
+  const int n = 2 + k;
+  s.A = Eigen::MatrixXd::Zero(n, n);
   s.A(0, 1) = s.A(1, 2) = 1.0;
-  for (int i = 2; i < 5; ++i) s.A(i, i) = -pole;
-  s.A(2, 3) = s.A(3, 4) = pole;
-  s.B = Eigen::MatrixXd::Zero(5, 1);
-  s.B(4, 0) = pole;
-  s.C = (Eigen::MatrixXd(1, 5) << 1, 1, 0, 0, 0).finished();
+  double gain = 1.0;
+  for (int j = 0; j < k; ++j) {
+    s.A(2 + j, 2 + j) = -pole * (1.0 + spread * j);
+    gain *= pole * (1.0 + spread * j);
+    if (j + 1 < k) {
+      s.A(2 + j, 3 + j) = coupling;
+      gain /= coupling;
+    }
+  }
+  s.B = Eigen::MatrixXd::Zero(n, 1);
+  s.B(n - 1, 0) = gain;
+  s.C = Eigen::MatrixXd::Zero(1, n);
+  s.C(0, 0) = s.C(0, 1) = 1.0;
   return s;
 }
 
-TEST(BlockFlow, FastJordanBlocksInClosedFormOrFoldedOnceDecayed) {
-  // The double pole at -1e4 and -1e5 (affordable on the Taylor path) is a 2x2 cluster in closed
-  // form: the same spikes, the same final state, in at most 4 steps per spike instead of 1.4e3
-  // and 1.4e4. The triple pole has no closed form here and is folded once decayed: about 50
-  // steps per spike (the short steps after each kick until the cluster has decayed).
-  for (int size : {2, 3})
-  for (double pole : {1e4, 1e5}) {
-    const System s = size == 2 ? fast_double_pole(pole) : fast_triple_pole(pole);
-    const Eigen::VectorXd x0 = Eigen::VectorXd::Unit(s.A.rows(), 0);
-    Simulator a(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Taylor));
-    Simulator b(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Auto));
-    ASSERT_TRUE(b.flow().method() == FlowMethod::Block) << pole;
-    a.advance_to(1.0);
-    b.advance_to(1.0);
-    ASSERT_GE(a.spikes().size(), 6u);
-    ASSERT_EQ(a.spikes().size(), b.spikes().size()) << pole;
-    for (std::size_t i = 0; i < a.spikes().size(); ++i) {
-      EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << pole << " " << i;
-      EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << pole << " " << i;
-    }
-    EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-10) << pole;
-    EXPECT_LT(b.steps() * 20, a.steps()) << pole << ": " << b.steps() << " vs " << a.steps();
-    if (size == 2) {
-      EXPECT_LE(b.steps(), static_cast<long long>(4 * b.spikes().size())) << pole;
-    }
-    std::printf("%s pole %g: %lld steps on the block path, %lld on the Taylor path, %zu spikes\n",
-                size == 2 ? "double" : "triple", pole, b.steps(), a.steps(), b.spikes().size());
+// The same spikes and final state as the Taylor path, in at most `per_spike` steps per spike
+// and a twentieth of the Taylor path's steps.
+void same_as_taylor_in_fewer_steps(const System& s, double per_spike, const std::string& what) {
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Unit(s.A.rows(), 0);
+  Simulator a(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Taylor));
+  Simulator b(s, x0, Eigen::MatrixXd::Zero(1, 2), opts(1.0, FlowMethod::Auto));
+  ASSERT_TRUE(b.flow().method() == FlowMethod::Block) << what;
+  a.advance_to(1.0);
+  b.advance_to(1.0);
+  ASSERT_GE(a.spikes().size(), 6u);
+  ASSERT_EQ(a.spikes().size(), b.spikes().size()) << what;
+  for (std::size_t i = 0; i < a.spikes().size(); ++i) {
+    EXPECT_EQ(a.spikes().neuron[i], b.spikes().neuron[i]) << what << " " << i;
+    EXPECT_NEAR(a.spikes().time[i], b.spikes().time[i], 1e-11) << what << " " << i;
   }
+  EXPECT_LE((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-10) << what;
+  EXPECT_LT(b.steps() * 20, a.steps()) << what << ": " << b.steps() << " vs " << a.steps();
+  EXPECT_LE(b.steps(), static_cast<long long>(per_spike * static_cast<double>(b.spikes().size()))) << what;
+  std::printf("%s: %lld steps on the block path, %lld on the Taylor path, %zu spikes\n", what.c_str(), b.steps(),
+              a.steps(), b.spikes().size());
+}
+
+}  // namespace
+
+TEST(BlockFlow, FastJordanBlocksInClosedForm) {
+  // A double, triple and quadruple pole at -1e4 and -1e5 (affordable on the Taylor path):
+  // e^{mu t} times a polynomial at the step of the slow blocks, about 2.4 steps per spike as
+  // behind one fast pole, instead of 1.4e3 and 1.4e4 on the Taylor path (folded once decayed,
+  // the double pole took about 50).
+  for (int k : {2, 3, 4})
+    for (double pole : {1e4, 1e5})
+      same_as_taylor_in_fewer_steps(fast_poles(pole, k), 4.0,
+                                    std::to_string(k) + " poles at -" + std::to_string(static_cast<int>(pole)));
+}
+
+TEST(BlockFlow, SpreadFastClusterInClosedFormOnShortStepsFoldedOnLongOnes) {
+  // Three poles -1e4, -1.01e4, -1.02e4 coupled by 1e6: one cluster whose spread and coupling
+  // allow the closed form only on steps of about 1e-3, and which is folded once decayed on the
+  // longer ones: about 23 steps per spike (the series alone: 860).
+  same_as_taylor_in_fewer_steps(fast_poles(1e4, 3, 0.01, 1e6), 40.0, "spread cluster");
 }
 
 TEST(BlockFlow, FastClusterClosedFormMatchesTheMatrixExponential) {

@@ -45,6 +45,23 @@ def double_integrator_double_pole(pole):
     return ns.Plant(A, [[0.0], [0.0], [0.0], [pole]], [[1.0, 1.0, 0.0, 0.0]])
 
 
+def double_integrator_repeated_pole(pole, k):
+    """The double integrator behind k equal actuator poles at -pole in series (unit DC gain):
+    a Jordan block at 0 beside a fast k x k one."""
+    n = 2 + k
+    A = np.zeros((n, n))
+    A[0, 1] = A[1, 2] = 1.0
+    for j in range(k):
+        A[2 + j, 2 + j] = -pole
+        if j + 1 < k:
+            A[2 + j, 3 + j] = pole
+    B = np.zeros((n, 1))
+    B[-1, 0] = pole
+    C = np.zeros((1, n))
+    C[0, :2] = 1.0
+    return ns.Plant(A, B, C)
+
+
 def double_integrator_close_poles(pole, sep):
     """The double integrator behind two actuator poles -pole and -pole (1 + sep) in series:
     with pole sep <= 0.1 a fast 2x2 cluster (its eigenvectors about sep from parallel; the
@@ -126,6 +143,8 @@ CASES = {
     "double_integrator_fast_pair": (double_integrator_fast_pair(), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "double_pole_1e5": (double_integrator_double_pole(1e5), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "double_pole_1e6": (double_integrator_double_pole(1e6), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
+    "triple_pole_1e5": (double_integrator_repeated_pole(1e5, 3), PAIR, [1.0, 0.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
+    "quadruple_pole_1e4": (double_integrator_repeated_pole(1e4, 4), PAIR, [1.0] + [0.0] * 5, 1.0, "auto", 10),
     "close_poles_1e5": (double_integrator_close_poles(1e5, 1e-6), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "close_poles_1e6": (double_integrator_close_poles(1e6, 5e-8), PAIR, [1.0, 0.0, 0.0, 0.0], 1.0, "auto", 10),
     "near_defective_3e-4_taylor": (near_defective(3e-4), NEAR_PAIR, [2.0, 1.0], 6.0, "taylor", None),
@@ -206,7 +225,8 @@ def test_the_flows_taken():
         assert sim.flow == "block"
         assert sim.flow_declined.startswith(("defective", "ill-conditioned")), sim.flow_declined
     assert flows["double_integrator_fast_pair"].flow == "block"
-    for name in ("double_pole_1e5", "double_pole_1e6", "close_poles_1e5", "close_poles_1e6"):
+    for name in ("double_pole_1e5", "double_pole_1e6", "triple_pole_1e5", "quadruple_pole_1e4",
+                 "close_poles_1e5", "close_poles_1e6"):
         assert flows[name].flow == "block", name
     assert flows["spring_chain_1e6"].flow == "modal"
     assert all(flows[name].flow == "block" for name in CASES if name.endswith("_block"))
@@ -232,11 +252,12 @@ def test_double_integrator_costs_what_a_diagonalisable_plant_costs():
 
 
 def test_fast_jordan_blocks_cost_what_a_fast_pole_costs():
-    # A fast double pole, or two fast poles 0.1 and 0.05 apart, is a 2x2 cluster carried in closed form,
-    # e^{lambda t} times a polynomial, at the step of the slow blocks: as many steps per spike
-    # as behind one fast pole (each about 2.4). Folded once decayed instead, the double pole
-    # took 54 and 57 steps per spike at -1e5 and -1e6 (the short steps of some 45 time
-    # constants after each kick).
+    # A fast double, triple or quadruple pole, or two fast poles 0.1 and 0.05 apart, is a
+    # cluster carried in closed form, e^{lambda t} times a polynomial, at the step of the slow
+    # blocks: about as many steps per spike as behind one fast pole (about 2.4). Folded once
+    # decayed instead, the double pole took 54 and 57 steps per spike at -1e5 and -1e6 (the
+    # short steps of some 45 time constants after each kick).
     single = max(_steps_per_spike(f"double_integrator_{p}") for p in ("1e3", "1e4", "1e6"))
-    for name in ("double_pole_1e5", "double_pole_1e6", "close_poles_1e5", "close_poles_1e6"):
+    for name in ("double_pole_1e5", "double_pole_1e6", "triple_pole_1e5", "quadruple_pole_1e4",
+                 "close_poles_1e5", "close_poles_1e6"):
         assert _steps_per_spike(name) <= 1.5 * single, name
