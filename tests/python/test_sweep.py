@@ -243,7 +243,7 @@ def test_dask_local_cluster_equals_threads():
     rows = [{"seed": s, "x0": 2.0} for s in range(5)]
     local = sweep(PAPER, grid, workers=2)
     local_mc = sweep(NOISY, rows)
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0") as cluster:
         with distributed.Client(cluster) as client:
             remote = sweep(PAPER, grid, client=client, chunk_size=5)
             remote_mc = sweep(NOISY, rows, client=client, chunk_size=2, keep_events=[3])

@@ -153,7 +153,7 @@ def test_a_killed_dask_worker_loses_no_rows():
     distributed = need_module("distributed")
     grid = {"x0": np.linspace(1.0, 20.0, 12_000)}
     local = sweep(PAPER, grid, workers=1)
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0") as cluster:
         with distributed.Client(cluster) as client:
             pids = list(client.run(os.getpid).values())
             killed = []

@@ -77,7 +77,9 @@ def local_client(n_workers: int = 2, threads_per_worker: int = 1, processes: boo
     """A ``dask.distributed.Client`` on a new ``LocalCluster`` (closed with the client's ``close()``)."""
     from distributed import Client
 
-    kwargs.setdefault("dashboard_address", None)
+    # ":0", a free port: the scheduler serves HTTP (its health and metrics routes) even without
+    # a dashboard, on 8787 by default, and warns when another cluster holds that port.
+    kwargs.setdefault("dashboard_address", ":0")
     return Client(n_workers=n_workers, threads_per_worker=threads_per_worker, processes=processes, **kwargs)
 
 
