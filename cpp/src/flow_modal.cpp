@@ -414,6 +414,37 @@ void ModalFlow::evaluate(double tau, double* z) const {
   if (signals_) z[dim_ - 1] = K_.data()[dim_ - 1] + t;
 }
 
+bool ModalFlow::state_component(double tau, Eigen::Index i, double& x, double& dx) const {
+  if (forced_) return false;  // the particular solutions' derivatives: evaluate and A x instead
+  // Without a disturbance every mode is its free part, v_j = hom_j e^{lambda_j t}, v_j' = lambda_j v_j.
+  const std::size_t nm = static_cast<std::size_t>(nm_);
+  const double t = h_ * tau;
+  double xv = 0.0, dv = 0.0;
+  for (std::size_t j = 0; j < nm; ++j) {
+    const Mode& md = mb_->modes[j];
+    std::complex<double> e;
+    if (md.pair) {
+      const double r = std::exp(lam_[j].real() * t);
+      const double a = lam_[j].imag() * t;
+      e = {r * std::cos(a), r * std::sin(a)};
+    } else {
+      e = std::exp(lam_[j].real() * t);
+    }
+    const std::complex<double> v = hom_[j] * e, d = lam_[j] * v;
+    const double c = mb_->V(i, md.col);
+    xv += c * v.real();
+    dv += c * d.real();
+    if (md.pair) {
+      const double c2 = mb_->V(i, md.col + 1);
+      xv += c2 * v.imag();
+      dv += c2 * d.imag();
+    }
+  }
+  x = xv;
+  dx = dv;
+  return true;
+}
+
 void ModalFlow::advance(double tau, double* z) {
   evaluate(tau, z);
   phi_end_ = phi_eval_;

@@ -29,6 +29,7 @@ class ModalFlow final : public SplitFlow {
 
   void expand_outputs(const double* z, double h, bool continued) override;
   void evaluate(double tau, double* z) const override;
+  bool state_component(double tau, Eigen::Index i, double& x, double& dx) const override;
   void advance(double tau, double* z) override;
   void jump(double* z, int input, double kick) override;
 

@@ -502,4 +502,18 @@ void TaylorFlow::evaluate(double tau, double* z) const {
     for (Eigen::Index i = 0; i < dim_; ++i) z[i] *= sc_[static_cast<std::size_t>(i)];
 }
 
+bool TaylorFlow::state_component(double tau, Eigen::Index i, double& x, double& dx) const {
+  if (evaluate_ != nullptr) return false;  // the fused small-plant kernels: evaluate is cheap
+  // Row i of the series by Horner, and its derivative in tau over h.
+  double v = coeff(order_)[i], d = 0.0;
+  for (int m = order_ - 1; m >= 0; --m) {
+    d = d * tau + v;
+    v = v * tau + coeff(m)[i];
+  }
+  const double s = scaled_ ? sc_[static_cast<std::size_t>(i)] : 1.0;
+  x = v * s;
+  dx = d * s / h_;
+  return true;
+}
+
 }  // namespace neurospike

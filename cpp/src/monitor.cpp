@@ -93,9 +93,13 @@ double FlowMaxima::interior(const Flow& flow, double t0, double h, double tau_lo
     for (int it = 0; it < 100 && b - a > 1e-9 * (tau_hi - tau_lo); ++it) {
       double c = (a * fb - b * fa) / (fb - fa);
       if (!(c > a && c < b)) c = 0.5 * (a + b);
-      flow.evaluate(c, z_.data());
-      best = std::max(best, std::abs(z_[i]));
-      const double fc = rate_i(z_.data(), t0 + h * c, i);
+      double xc, fc;
+      if (!flow.state_component(c, i, xc, fc)) {
+        flow.evaluate(c, z_.data());
+        xc = z_[i];
+        fc = rate_i(z_.data(), t0 + h * c, i);
+      }
+      best = std::max(best, std::abs(xc));
       if (fc == 0.0) break;
       if ((fc > 0) == (fa > 0)) {
         a = c;

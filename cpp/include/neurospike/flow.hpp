@@ -146,6 +146,13 @@ class Flow {
   // coordinates of it, so that a continued step need not convert z again.
   virtual void jump(double* z, int input, double kick);
 
+  // State component i at t + h tau and its time derivative, where a method forms them
+  // without the whole state (O(n) or less, against evaluate's O(n^2)): the window metrics'
+  // search for each state's turning points. False where it does not (then evaluate).
+  virtual bool state_component(double /*tau*/, Eigen::Index /*i*/, double& /*x*/, double& /*dx*/) const {
+    return false;
+  }
+
   // Propagate z over dt >= 0 with the pattern held fixed (no event search): sampling.
   void propagate(double* z, const std::int8_t* sign, double dt);
   // Measured outputs y = C x + w at the current piece, given z.
