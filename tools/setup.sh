@@ -23,6 +23,8 @@ if (( ${#missing[@]} )); then
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
+echo "== setup: system packages checked in $SECONDS s"
+
 if [[ ! -x .venv/bin/python ]]; then
   python3 -m venv .venv
 fi
@@ -34,4 +36,4 @@ if (( test_deps )); then
 else
   .venv/bin/python -m pip install -q .
 fi
-echo "neurospike installed in $(pwd)/.venv"
+echo "neurospike installed in $(pwd)/.venv (setup took $SECONDS s)"

@@ -10,28 +10,48 @@ jobs=$(nproc)
 # The venv's programs (rerun, neurospike) first: the viewer tests look them up on PATH.
 export PATH="$PWD/.venv/bin:$PATH"
 
-echo "== C++ tests (ctest): the engine, and the engine on its general flow kernels alone"
+# Each stage's wall time, printed when the next one starts and in a table at the end: the CI
+# log then says where the time goes.
+stage_names=(); stage_secs=(); stage_t0=$SECONDS; stage_now=""
+stage() {
+  if [[ -n "$stage_now" ]]; then
+    stage_names+=("$stage_now"); stage_secs+=($(( SECONDS - stage_t0 )))
+    echo "== ($stage_now: $(( SECONDS - stage_t0 )) s)"
+  fi
+  stage_now="${1:-}"; stage_t0=$SECONDS
+  if [[ -n "$stage_now" ]]; then echo "== $stage_now"; fi
+}
+stage_report() {
+  stage
+  echo "== time per stage (s)"
+  for i in "${!stage_names[@]}"; do printf '%6d  %s\n' "${stage_secs[$i]}" "${stage_names[$i]}"; done
+  printf '%6d  total\n' "$SECONDS"
+}
+
+stage "C++ tests (ctest): the engine, and the engine on its general flow kernels alone"
 cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release -DNEUROSPIKE_WERROR=ON >/dev/null
 cmake --build build/ctest -j "$jobs"
+stage "C++ tests: run (ctest)"
 ctest --test-dir build/ctest --output-on-failure -j "$jobs"
 
 if [[ -x tools/sanitize.sh ]]; then
-  echo "== C++ tests under ASan + UBSan"
+  stage "C++ tests under ASan + UBSan"
   bash tools/sanitize.sh
 fi
 if [[ -x tools/fuzz.sh ]]; then
-  echo "== fuzzing the engine (bounded)"
+  stage "fuzzing the engine (bounded)"
   bash tools/fuzz.sh
 fi
 
-echo "== stubs of neurospike_cpp and types (mypy)"
+stage "stubs of neurospike_cpp and types (mypy)"
 bash tools/stubs.sh --check
 .venv/bin/python -m mypy
 
-echo "== documentation (sphinx, warnings as errors)"
+stage "documentation (sphinx, warnings as errors)"
 # -E: a fresh environment, so every page and docstring is read (and every tutorial run) again
 .venv/bin/python -m sphinx -E -W --keep-going -q -b html docs build/docs
 echo "documentation built: build/docs/index.html"
 
-echo "== Python tests (pytest, one worker per core)"
-.venv/bin/python -m pytest -n auto
+stage "Python tests (pytest, one worker per core)"
+.venv/bin/python -m pytest -n auto --durations=25
+stage_report
