@@ -11,7 +11,7 @@ endif()
 option(NEUROSPIKE_WERROR "Treat warnings in neurospike's own code as errors" OFF)
 option(NEUROSPIKE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(NEUROSPIKE_GENERAL_PATH "Use the general flow kernels for every plant (no fused small-plant kernels)" OFF)
-option(NEUROSPIKE_BUILD_TESTS "Build the C++ tests (default: only outside scikit-build-core)" ON)
+option(NEUROSPIKE_BUILD_TESTS "Build the C++ tests (pyproject.toml turns them off for the wheel)" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
@@ -83,7 +83,10 @@ if(DEFINED SKBUILD)
   target_compile_definitions(neurospike_cpp PRIVATE NEUROSPIKE_VERSION="${PROJECT_VERSION}")
   install(TARGETS neurospike_cpp DESTINATION .)
   install(DIRECTORY python/neurospike_cpp-stubs DESTINATION .)
-elseif(NEUROSPIKE_BUILD_TESTS)
+endif()
+# The tests may be built in the same tree as the Python module (tools/setup.sh --test does, so
+# that CI compiles the engine once for both); they are never installed.
+if(NEUROSPIKE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   # The tests are compiled once and linked twice: against the engine, and against the engine

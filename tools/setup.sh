@@ -30,9 +30,38 @@ if [[ ! -x .venv/bin/python ]]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 if (( test_deps )); then
+  # The engine is compiled once for the package and the C++ tests: the wheel is built in
+  # build/ctest with the tests on and warnings as errors, the tree tools/test.sh then finds up to
+  # date. Without build isolation, so that the tree's CMake cache points at this venv's pybind11
+  # and stays buildable after pip is done. The build (the CPU) runs while pip installs the
+  # dependencies (the disk, about a minute); the wheel goes in last, without its dependencies.
   # --prefer-binary: a release published as source first (heyoka 7.15.0 was, for a while) would
   # otherwise be built here, and heyoka needs LLVM and fmt to build; the newest wheel is taken.
-  .venv/bin/python -m pip install -q --prefer-binary ".[test,docs]"
+  reqs() {  # the requirements of pyproject.toml's sections $@, one a line
+    .venv/bin/python -c 'import sys, tomllib
+t = tomllib.load(open("pyproject.toml", "rb"))
+for k in sys.argv[1:]:
+    print("\n".join(t["build-system"]["requires"] if k == "build" else
+                    t["project"]["dependencies"] if k == "run" else t["project"]["optional-dependencies"][k]))' "$@"
+  }
+  mapfile -t build_reqs < <(reqs build)
+  .venv/bin/python -m pip install -q --prefer-binary "${build_reqs[@]}"
+  rm -rf build/wheelhouse && mkdir -p build/wheelhouse
+  .venv/bin/python -m pip wheel -q --no-deps --no-build-isolation -w build/wheelhouse \
+    -Cbuild-dir=build/ctest -Ccmake.define.NEUROSPIKE_BUILD_TESTS=ON -Ccmake.define.NEUROSPIKE_WERROR=ON \
+    . >build/wheelhouse/build.log 2>&1 &
+  wheel_pid=$!
+  mapfile -t deps < <(reqs run test docs)
+  .venv/bin/python -m pip install -q --prefer-binary "${deps[@]}"
+  echo "== setup: dependencies installed after $SECONDS s"
+  if ! wait "$wheel_pid"; then
+    cat build/wheelhouse/build.log
+    echo "setup.sh: building the neurospike wheel failed" >&2
+    exit 1
+  fi
+  echo "== setup: wheel (and the C++ tests in build/ctest) built after $SECONDS s"
+  .venv/bin/python -m pip install -q --no-deps --force-reinstall build/wheelhouse/neurospike-*.whl
+  .venv/bin/python -m pip check
 else
   .venv/bin/python -m pip install -q .
 fi

@@ -38,19 +38,41 @@ if [[ -x tools/sanitize.sh ]]; then
   stage "C++ tests under ASan + UBSan"
   bash tools/sanitize.sh
 fi
+# The fuzzer fuzzes on one core for a minute: the stubs, mypy and Sphinx (one core each) run
+# beside it, its log is shown when it is done, and its exit status counts the same.
+fuzz_pid=""
 if [[ -x tools/fuzz.sh ]]; then
-  stage "fuzzing the engine (bounded)"
-  bash tools/fuzz.sh
+  stage "fuzzing the engine (bounded), beside it the stubs, types (mypy) and documentation (sphinx)"
+  mkdir -p build
+  # its own process group, so that a failure here ends the fuzzer too
+  setsid bash tools/fuzz.sh >build/fuzz.log 2>&1 &
+  fuzz_pid=$!
+  trap 'kill -- "-$fuzz_pid" 2>/dev/null || true' EXIT
+else
+  stage "stubs of neurospike_cpp, types (mypy) and documentation (sphinx)"
 fi
 
-stage "stubs of neurospike_cpp and types (mypy)"
+t=$SECONDS
+echo "== stubs of neurospike_cpp and types (mypy)"
 bash tools/stubs.sh --check
 .venv/bin/python -m mypy
+echo "== (stubs and mypy: $(( SECONDS - t )) s)"
 
-stage "documentation (sphinx, warnings as errors)"
+t=$SECONDS
+echo "== documentation (sphinx, warnings as errors)"
 # -E: a fresh environment, so every page and docstring is read (and every tutorial run) again
 .venv/bin/python -m sphinx -E -W --keep-going -q -b html docs build/docs
-echo "documentation built: build/docs/index.html"
+echo "documentation built: build/docs/index.html ($(( SECONDS - t )) s)"
+
+if [[ -n "$fuzz_pid" ]]; then
+  t=$SECONDS
+  fuzz_status=0
+  wait "$fuzz_pid" || fuzz_status=$?
+  trap - EXIT
+  echo "== fuzzing the engine (bounded): its log (waited $(( SECONDS - t )) s for it)"
+  cat build/fuzz.log
+  if (( fuzz_status != 0 )); then exit "$fuzz_status"; fi
+fi
 
 stage "Python tests (pytest, one worker per core)"
 .venv/bin/python -m pytest -n auto --durations=25
