@@ -368,6 +368,13 @@ void phi12(std::complex<double> z, std::complex<double>& p1, std::complex<double
   }
 }
 
+// e^{lambda t}: a real mode's without the complex exponential's sine and cosine.
+inline std::complex<double> growth(std::complex<double> lambda, bool pair, double t) {
+  if (!pair) return std::exp(lambda.real() * t);
+  const double r = std::exp(lambda.real() * t), a = lambda.imag() * t;
+  return {r * std::cos(a), r * std::sin(a)};
+}
+
 }  // namespace
 
 void ModalFlow::evaluate(double tau, double* z) const {
@@ -375,14 +382,7 @@ void ModalFlow::evaluate(double tau, double* z) const {
   const double t = h_ * tau;
   for (std::size_t j = 0; j < nm; ++j) {
     const Mode& md = mb_->modes[j];
-    std::complex<double> e;
-    if (md.pair) {
-      const double r = std::exp(lam_[j].real() * t);
-      const double a = lam_[j].imag() * t;
-      e = {r * std::cos(a), r * std::sin(a)};
-    } else {
-      e = std::exp(lam_[j].real() * t);
-    }
+    const std::complex<double> e = growth(lam_[j], md.pair, t);
     std::complex<double> v = hom_[j] * e;
     if (forced_) {
       if (exp_[j]) {
@@ -422,14 +422,7 @@ bool ModalFlow::state_component(double tau, Eigen::Index i, double& x, double& d
   double xv = 0.0, dv = 0.0;
   for (std::size_t j = 0; j < nm; ++j) {
     const Mode& md = mb_->modes[j];
-    std::complex<double> e;
-    if (md.pair) {
-      const double r = std::exp(lam_[j].real() * t);
-      const double a = lam_[j].imag() * t;
-      e = {r * std::cos(a), r * std::sin(a)};
-    } else {
-      e = std::exp(lam_[j].real() * t);
-    }
+    const std::complex<double> e = growth(lam_[j], md.pair, t);
     const std::complex<double> v = hom_[j] * e, d = lam_[j] * v;
     const double c = mb_->V(i, md.col);
     xv += c * v.real();

@@ -277,6 +277,43 @@ Scan scan(const Mixed& f, double T) {
   return ::testing::AssertionFailure() << "f(" << root << ") = " << static_cast<double>(v) << " > " << static_cast<double>(tol);
 }
 
+// What a random case showed, over a test's cases.
+struct Tally {
+  int cross = 0;       // crossings (a sample clearly below zero)
+  int agree = 0;       // of them, clear enough to hold the zero to 1e-12
+  int clear_none = 0;  // f provably positive on the whole interval
+};
+
+// The engine against the scan on one case: a zero no later than the first sample clearly below
+// zero, the reference's zero to 1e-12 where the crossing is clear, no zero where f is provably
+// positive between the samples, and every reported zero a genuine one.
+void check_against_scan(const Mixed& f, double T, Tally& tally) {
+  double root = -1;
+  const bool found = f.engine(T, 0.0, root);
+  const Scan sc = scan(f, T);
+  if (found) {
+    EXPECT_GT(root, 0.0);
+    EXPECT_LE(root, T);
+    EXPECT_TRUE(genuine(f, root));
+  }
+  if (sc.clearly_below >= 0) {
+    ++tally.cross;
+    ASSERT_TRUE(found);
+    EXPECT_LE(root, static_cast<double>(sc.clearly_below));  // no zero skipped
+    const LD ref = bisect(f, sc.lo, sc.hi);
+    const LD eps = std::numeric_limits<double>::epsilon();
+    // Clear: f provably positive before the bracket, and a slope that fixes the zero to
+    // 1e-13 relative against rounding of 64 ulp of the magnitudes.
+    if (sc.clearly_positive && 64 * eps * f.magnitude(ref) <= 1e-13L * ref * std::fabs(f.slope(ref))) {
+      ++tally.agree;
+      EXPECT_NEAR(root, static_cast<double>(ref), 1e-12 * static_cast<double>(ref));
+    }
+  } else if (!sc.crossed && sc.clearly_positive) {
+    ++tally.clear_none;
+    EXPECT_FALSE(found) << root;
+  }
+}
+
 }  // namespace
 
 TEST(RootsExp, SlowCrossingPastAFastPositiveTransient) {
@@ -445,7 +482,7 @@ TEST(RootsExp, RandomAgainstDenseLongDoubleSearch) {
   // where f is provably positive between the samples, and every reported zero a genuine one.
   std::mt19937_64 rng(20240611);
   std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
-  int n_cross = 0, n_agree = 0, n_clear_none = 0;
+  Tally tally;
   for (int k = 0; k < 3000; ++k) {
     Mixed f;
     const int deg = 1 + static_cast<int>(rng() % 6);
@@ -465,37 +502,14 @@ TEST(RootsExp, RandomAgainstDenseLongDoubleSearch) {
     f.c[0] = 0.02 + 0.5 * u01(rng) - std::min(0.0, sum_a + 0.5 * u(rng));
     if (f.value(0) <= 0.01L) f.c[0] += 0.02 - static_cast<double>(f.value(0));
     const double T = (k % 4 == 0) ? 0.3 + 0.7 * u01(rng) : 1.0;
-    double root = -1;
-    const bool found = f.engine(T, 0.0, root);
-    const Scan sc = scan(f, T);
     SCOPED_TRACE(::testing::Message() << "case " << k);
-    if (found) {
-      EXPECT_GT(root, 0.0);
-      EXPECT_LE(root, T);
-      EXPECT_TRUE(genuine(f, root));
-    }
-    if (sc.clearly_below >= 0) {
-      ++n_cross;
-      ASSERT_TRUE(found);
-      EXPECT_LE(root, static_cast<double>(sc.clearly_below));  // no zero skipped
-      const LD ref = bisect(f, sc.lo, sc.hi);
-      const LD eps = std::numeric_limits<double>::epsilon();
-      // Clear: f provably positive before the bracket, and a slope that fixes the zero to
-      // 1e-13 relative against rounding of 64 ulp of the magnitudes.
-      if (sc.clearly_positive && 64 * eps * f.magnitude(ref) <= 1e-13L * ref * std::fabs(f.slope(ref))) {
-        ++n_agree;
-        EXPECT_NEAR(root, static_cast<double>(ref), 1e-12 * static_cast<double>(ref));
-      }
-    } else if (!sc.crossed && sc.clearly_positive) {
-      ++n_clear_none;
-      EXPECT_FALSE(found) << root;
-    }
+    check_against_scan(f, T, tally);
   }
   // The generator must produce all the kinds of cases in numbers.
-  EXPECT_GT(n_cross, 1000);
-  EXPECT_GT(n_agree, 800);
-  EXPECT_GT(n_clear_none, 800);
-  std::printf("crossings %d (clear %d), provably none %d\n", n_cross, n_agree, n_clear_none);
+  EXPECT_GT(tally.cross, 1000);
+  EXPECT_GT(tally.agree, 800);
+  EXPECT_GT(tally.clear_none, 800);
+  std::printf("crossings %d (clear %d), provably none %d\n", tally.cross, tally.agree, tally.clear_none);
 }
 
 TEST(RootsExp, PowerTermDipIsFoundAndAShallowerOneIsNot) {
@@ -528,7 +542,7 @@ TEST(RootsExp, RandomPowerTermsAgainstDenseLongDoubleSearch) {
   // rates over four decades, beside plain real and oscillating terms.
   std::mt19937_64 rng(20261220);
   std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
-  int n_cross = 0, n_agree = 0, n_clear_none = 0;
+  Tally tally;
   for (int k = 0; k < 600; ++k) {
     Mixed f;
     const int deg = 1 + static_cast<int>(rng() % 4);
@@ -554,32 +568,11 @@ TEST(RootsExp, RandomPowerTermsAgainstDenseLongDoubleSearch) {
     f.c[0] = 0.02 + 0.5 * u01(rng);
     if (f.value(0) <= 0.01L) f.c[0] += 0.02 - static_cast<double>(f.value(0));
     const double T = (k % 4 == 0) ? 0.3 + 0.7 * u01(rng) : 1.0;
-    double root = -1;
-    const bool found = f.engine(T, 0.0, root);
-    const Scan sc = scan(f, T);
     SCOPED_TRACE(::testing::Message() << "case " << k);
-    if (found) {
-      EXPECT_GT(root, 0.0);
-      EXPECT_LE(root, T);
-      EXPECT_TRUE(genuine(f, root));
-    }
-    if (sc.clearly_below >= 0) {
-      ++n_cross;
-      ASSERT_TRUE(found);
-      EXPECT_LE(root, static_cast<double>(sc.clearly_below));  // no zero skipped
-      const LD ref = bisect(f, sc.lo, sc.hi);
-      const LD eps = std::numeric_limits<double>::epsilon();
-      if (sc.clearly_positive && 64 * eps * f.magnitude(ref) <= 1e-13L * ref * std::fabs(f.slope(ref))) {
-        ++n_agree;
-        EXPECT_NEAR(root, static_cast<double>(ref), 1e-12 * static_cast<double>(ref));
-      }
-    } else if (!sc.crossed && sc.clearly_positive) {
-      ++n_clear_none;
-      EXPECT_FALSE(found) << root;
-    }
+    check_against_scan(f, T, tally);
   }
-  EXPECT_GT(n_cross, 220);
-  EXPECT_GT(n_agree, 90);
-  EXPECT_GT(n_clear_none, 110);
-  std::printf("power terms: crossings %d (clear %d), provably none %d\n", n_cross, n_agree, n_clear_none);
+  EXPECT_GT(tally.cross, 220);
+  EXPECT_GT(tally.agree, 90);
+  EXPECT_GT(tally.clear_none, 110);
+  std::printf("power terms: crossings %d (clear %d), provably none %d\n", tally.cross, tally.agree, tally.clear_none);
 }
