@@ -13,6 +13,7 @@
 #include <pybind11/stl.h>
 
 #include <array>
+#include <limits>
 #include <cctype>
 #include <cstdint>
 #include <cstring>
@@ -102,8 +103,9 @@ Options make_options(double t_final, std::int64_t max_jumps, double state_bound,
 }
 
 // The metrics' field names, in the order of Metrics: what keys() and __iter__ give.
-constexpr std::array<const char*, 7> kMetricNames = {"spikes", "last_spike_time", "min_isi", "min_isi_window",
-                                                     "max_abs_x_window", "max_abs_y_window", "window_start"};
+constexpr std::array<const char*, 8> kMetricNames = {"spikes",           "last_spike_time",  "min_isi",
+                                                     "min_isi_window",   "max_abs_x_window", "max_abs_y_window",
+                                                     "window_start",     "max_abs_x"};
 
 py::object metric(const Metrics& mt, const std::string& name) {
   if (name == "spikes") return py::int_(mt.spikes);
@@ -113,6 +115,7 @@ py::object metric(const Metrics& mt, const std::string& name) {
   if (name == "max_abs_x_window") return py::float_(mt.max_abs_x_window);
   if (name == "max_abs_y_window") return py::float_(mt.max_abs_y_window);
   if (name == "window_start") return py::float_(mt.window_start);
+  if (name == "max_abs_x") return py::float_(mt.max_abs_x);
   throw py::key_error(name);
 }
 
@@ -189,8 +192,8 @@ Running summaries of a run, kept whatever `record` says (read-only).
 
 Also reads as a mapping of its field names (`metrics["spikes"]`, `keys()`, `dict(metrics)`).
 max_abs_x_window is the sup of |x_i| of the arc over t >= window_start: jump sides, step ends
-and each state's turning points inside the steps; max_abs_y_window is taken at jump sides and
-step ends only.
+and each state's turning points inside the steps; max_abs_x is the same sup over the whole run;
+max_abs_y_window is taken at jump sides and step ends only.
 )doc")
       .def_readonly("spikes", &Metrics::spikes, "Spikes (jumps) so far.")
       .def_readonly("last_spike_time", &Metrics::last_spike_time, "Time of the last spike (NaN before the first).")
@@ -200,6 +203,9 @@ step ends only.
       .def_readonly("max_abs_x_window", &Metrics::max_abs_x_window, "sup |x_i| of the arc over t >= window_start (turning points included).")
       .def_readonly("max_abs_y_window", &Metrics::max_abs_y_window, "max |y_i| over t >= window_start, at jump sides and step ends.")
       .def_readonly("window_start", &Metrics::window_start, "Start of the steady-state window.")
+      .def_readonly("max_abs_x", &Metrics::max_abs_x,
+                    "sup |x_i| of the arc over the whole run (turning points included; NaN for a run saved "
+                    "before it was kept).")
       .def("keys", [](const Metrics&) { return metric_names(); }, "The field names, in order.")
       .def("__getitem__", &metric, py::arg("name"), "The field `name`; KeyError for another name.")
       .def(
@@ -238,10 +244,12 @@ step ends only.
       .def(py::pickle(
           [](const Metrics& mt) {
             return py::make_tuple(mt.spikes, mt.last_spike_time, mt.min_isi, mt.min_isi_window, mt.max_abs_x_window,
-                                  mt.max_abs_y_window, mt.window_start);
+                                  mt.max_abs_y_window, mt.window_start, mt.max_abs_x);
           },
           [](const py::tuple& t) {
-            if (t.size() != kMetricNames.size()) throw std::invalid_argument("Metrics: a pickled state has 7 entries");
+            // Seven entries: a run saved before max_abs_x was kept, which is then unknown.
+            if (t.size() != kMetricNames.size() && t.size() != 7)
+              throw std::invalid_argument("Metrics: a pickled state has 8 entries (7 before max_abs_x)");
             Metrics mt;
             mt.spikes = t[0].cast<long long>();
             mt.last_spike_time = t[1].cast<double>();
@@ -250,6 +258,7 @@ step ends only.
             mt.max_abs_x_window = t[4].cast<double>();
             mt.max_abs_y_window = t[5].cast<double>();
             mt.window_start = t[6].cast<double>();
+            mt.max_abs_x = t.size() > 7 ? t[7].cast<double>() : std::numeric_limits<double>::quiet_NaN();
             return mt;
           }));
 }

@@ -96,6 +96,9 @@ ModalFlow::ModalFlow(const System& system, std::shared_ptr<const ModalBasis> bas
   ui_.setZero(nm_, nw_);
   ua_.setZero(nm_, nw_);
   f_eval_.setZero(n_);
+  absV_ = mb_->V.cwiseAbs();
+  amp_.setZero(n_);
+  amp2_.setZero(n_);
   b0_.assign(nm, 0.0);
   b1_.assign(nm, 0.0);
   beta_.assign(nm, 0.0);
@@ -435,6 +438,30 @@ bool ModalFlow::state_component(double tau, Eigen::Index i, double& x, double& d
   }
   x = xv;
   dx = dv;
+  return true;
+}
+
+bool ModalFlow::component_bounds(double tau_hi, double* bound, double* curvature) const {
+  if (forced_) return false;
+  // x_i = sum over V's columns of V(i, col) Re v_j or Im v_j, each at most |v_j| =
+  // |hom_j| e^{Re lambda_j t}, largest at an end of [0, h tau_hi]; x_i'' likewise with
+  // |lambda_j|^2 |v_j|.
+  const double t = h_ * tau_hi;
+  for (Eigen::Index j = 0; j < nm_; ++j) {
+    const std::size_t jj = static_cast<std::size_t>(j);
+    const Mode& md = mb_->modes[jj];
+    const double a = std::abs(hom_[jj]) * std::max(1.0, std::exp(lam_[jj].real() * t));
+    amp_[md.col] = a;
+    amp2_[md.col] = a * rho1_[jj] * rho1_[jj];
+    if (md.pair) {
+      amp_[md.col + 1] = a;
+      amp2_[md.col + 1] = amp2_[md.col];
+    }
+  }
+  // The rounding of state_component's sum and of e^{lambda t}: a few ulps per term.
+  const double margin = 1.0 + 8.0 * static_cast<double>(n_ + 2) * kEps;
+  Eigen::Map<Eigen::VectorXd>(bound, n_).noalias() = margin * (absV_ * amp_);
+  Eigen::Map<Eigen::VectorXd>(curvature, n_).noalias() = margin * (absV_ * amp2_);
   return true;
 }
 

@@ -30,6 +30,7 @@ class ModalFlow final : public SplitFlow {
   void expand_outputs(const double* z, double h, bool continued) override;
   void evaluate(double tau, double* z) const override;
   bool state_component(double tau, Eigen::Index i, double& x, double& dx) const override;
+  bool component_bounds(double tau_hi, double* bound, double* curvature) const override;
   void advance(double tau, double* z) override;
   void jump(double* z, int input, double kick) override;
 
@@ -68,6 +69,8 @@ class ModalFlow final : public SplitFlow {
   Eigen::ArrayXd qr_, qi_, qa_;
   Eigen::ArrayXXd u1r_, u1i_, u1a_, u2r_, u2i_, u2a_;
   mutable Eigen::VectorXd f_eval_;
+  Eigen::MatrixXd absV_;                  // |V|, for component_bounds
+  mutable Eigen::VectorXd amp_, amp2_;    // per column of V: bounds of its mode's |v_j| and |v_j''|
 };
 
 }  // namespace neurospike

@@ -516,4 +516,23 @@ bool TaylorFlow::state_component(double tau, Eigen::Index i, double& x, double& 
   return true;
 }
 
+bool TaylorFlow::component_bounds(double tau_hi, double* bound, double* curvature) const {
+  // |p_i(tau)| <= sum_m |c_m| tau_hi^m on [0, tau_hi], |p_i''| <= sum_m m (m - 1) |c_m|
+  // tau_hi^(m-2) (over h^2 in time); the margin covers Horner's rounding (at most 2 (order + 1)
+  // ulps of that sum), in evaluate's fused kernels as in state_component.
+  const double margin = 1.0 + 4.0 * (order_ + 2) * kEps;
+  const double per_t2 = 1.0 / (h_ * h_);
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    double b = 0.0, c = 0.0;
+    for (int m = order_; m >= 0; --m) {
+      b = b * tau_hi + std::abs(coeff(m)[i]);
+      if (m >= 2) c = c * tau_hi + m * (m - 1.0) * std::abs(coeff(m)[i]);
+    }
+    const double s = (scaled_ ? sc_[static_cast<std::size_t>(i)] : 1.0) * margin;
+    bound[i] = b * s;
+    curvature[i] = c * s * per_t2;
+  }
+  return true;
+}
+
 }  // namespace neurospike

@@ -20,6 +20,7 @@ class TaylorFlow final : public Flow {
   void expand_outputs(const double* z, double h, bool continued) override;
   void evaluate(double tau, double* z) const override;
   bool state_component(double tau, Eigen::Index i, double& x, double& dx) const override;
+  bool component_bounds(double tau_hi, double* bound, double* curvature) const override;
   void advance(double tau, double* z) override { evaluate(tau, z); }
 
   // Rounding level of coefficient m of output w, below which it counts as zero: a cheap

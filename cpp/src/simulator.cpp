@@ -183,8 +183,9 @@ void Simulator::advance_time(double dt) {
 }
 
 void Simulator::note_state_for_metrics() {
-  if (t_hi_ < metrics_.window_start) return;
   const Eigen::Index n = sys_.nstates();
+  for (Eigen::Index i = 0; i < n; ++i) metrics_.max_abs_x = std::max(metrics_.max_abs_x, std::abs(z_[i]));
+  if (t_hi_ < metrics_.window_start) return;
   for (Eigen::Index i = 0; i < n; ++i)
     metrics_.max_abs_x_window = std::max(metrics_.max_abs_x_window, std::abs(z_[i]));
   flow_->outputs(z_.data(), y_.data());
@@ -270,19 +271,31 @@ double apply_jump(const System& sys, double* z, Eigen::Index k, int l) {
 }
 
 void Simulator::note_flow_maxima(double t0, double h, double tau_end) {
-  // The arc between the step's ends: the window's start when it falls inside the step, and
-  // the turning points of each state (FlowMaxima). z_next_ holds the step's start here.
+  // The arc between the step's ends, split at the window's start when it falls inside the step,
+  // and the turning points of each state on each part (FlowMaxima). z_next_ holds the step's
+  // start here. What is known already (the maximum so far and the part's ends, which the
+  // metrics take anyway) spares the search of the states that cannot exceed it.
+  const Eigen::Index n = sys_.nstates();
+  auto part = [&](double tau_lo, const double* x_lo, double tau_hi, const double* x_hi, double& maximum) {
+    double known = maximum;
+    for (Eigen::Index i = 0; i < n; ++i) known = std::max({known, std::abs(x_lo[i]), std::abs(x_hi[i])});
+    maximum = std::max(known, flow_maxima_.interior(*flow_, t0, h, tau_lo, x_lo, tau_hi, x_hi, known));
+  };
+  if (t_hi_ <= metrics_.window_start) {  // before the window: the whole run's maximum only
+    part(0.0, z_next_.data(), tau_end, z_.data(), metrics_.max_abs_x);
+    return;
+  }
   double tau_lo = 0.0;
   const double* x_lo = z_next_.data();
   if (t0 < metrics_.window_start) {
     tau_lo = (metrics_.window_start - t0) / h;
     flow_->evaluate(tau_lo, z_window_.data());
     x_lo = z_window_.data();
-    for (Eigen::Index i = 0; i < sys_.nstates(); ++i)
-      metrics_.max_abs_x_window = std::max(metrics_.max_abs_x_window, std::abs(x_lo[i]));
+    part(0.0, z_next_.data(), tau_lo, x_lo, metrics_.max_abs_x);
   }
-  metrics_.max_abs_x_window =
-      std::max(metrics_.max_abs_x_window, flow_maxima_.interior(*flow_, t0, h, tau_lo, x_lo, tau_end, z_.data()));
+  // In the window both maxima take the same turning points; the window's, the smaller, prunes.
+  part(tau_lo, x_lo, tau_end, z_.data(), metrics_.max_abs_x_window);
+  metrics_.max_abs_x = std::max(metrics_.max_abs_x, metrics_.max_abs_x_window);
 }
 
 void Simulator::flush_segment() {
@@ -548,7 +561,7 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
       if (gap <= radius_at(cd.enc, c[1], cd.rest, tau) + 64.0 * kEps * cd.terms_bound) must_fire_[cd.fi] = 1;
     }
   }
-  if (t_hi_ > metrics_.window_start) note_flow_maxima(t0, h, event ? tau : 1.0);
+  note_flow_maxima(t0, h, event ? tau : 1.0);
   note_state_for_metrics();
   // z is finite (checked above); only the bound remains.
   for (Eigen::Index i = 0; i < n; ++i)

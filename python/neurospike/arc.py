@@ -423,7 +423,10 @@ class Figures:
     first_spike : float
         Time of the first spike (NaN without one, or without an event log).
     max_state : float
-        ``sup |x_i|`` over the whole run (NaN without an event log).
+        ``sup |x_i|`` over the whole run: the engine's own (``metrics["max_abs_x"]``, taken as
+        the window's: jump sides, step ends and each state's turning points inside every step),
+        or, for a run saved before the engine kept it, :func:`ultimate_bound` over the run (NaN
+        then without an event log).
     regime : str
         "settled", "diverging", "chattering" or "diverging and chattering" (:func:`regime`).
     diverging, chattering : bool
@@ -449,6 +452,16 @@ class Figures:
     def as_dict(self) -> dict[str, Any]:
         """The fields as a dict, in order."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def _max_state(run: Run) -> float:
+    """``sup |x_i|`` over the whole run: the engine's, which it keeps at every step's turning
+    points at the cost of the window's search; from the event log for a run saved without it."""
+    m = getattr(run, "metrics", None)
+    kept = math.nan if m is None else float(m.get("max_abs_x", math.nan))
+    if not math.isnan(kept) or not getattr(run, "recorded", True):
+        return kept
+    return float(ultimate_bound(run, (0.0, float(run.t_end))).max())
 
 
 def figures(run: Run, window_start: float | None = None, window_end: float | None = None) -> Figures:
@@ -480,7 +493,7 @@ def figures(run: Run, window_start: float | None = None, window_end: float | Non
                        spikes_window=None, spike_rate=math.nan,
                        spike_rate_per_neuron=tuple((math.nan, math.nan) for _ in range(K)), ultimate_bound=ub,
                        min_isi=no_data(float(m["min_isi"])), min_isi_window=no_data(float(m["min_isi_window"])),
-                       first_spike=math.nan, max_state=math.nan, regime=kind, diverging=reg.diverging,
+                       first_spike=math.nan, max_state=_max_state(run), regime=kind, diverging=reg.diverging,
                        chattering=reg.chattering)
     t = np.asarray(run.spikes.time, dtype=float)
     isi, isi_window = inter_spike_times(t, window)
@@ -491,5 +504,5 @@ def figures(run: Run, window_start: float | None = None, window_end: float | Non
                    min_isi=float(isi.min()) if isi.size else math.nan,
                    min_isi_window=float(isi_window.min()) if isi_window.size else math.nan,
                    first_spike=float(t[0]) if t.size else math.nan,
-                   max_state=float(ultimate_bound(run, (0.0, t_end)).max()), regime=kind,
+                   max_state=_max_state(run), regime=kind,
                    diverging=reg.diverging, chattering=reg.chattering)

@@ -178,7 +178,8 @@ class SimulationResult:
         Summaries computed by the engine while it ran, read as a mapping or by attribute:
         spikes, min_isi, min_isi_window, max_abs_x_window (the sup of ``|x_i|`` over
         ``t >= window_start``: jump sides, step ends and the turning points between them),
-        max_abs_y_window (jump sides and step ends), last_spike_time, window_start. The figures
+        max_abs_y_window (jump sides and step ends), last_spike_time, window_start, max_abs_x
+        (the same sup as max_abs_x_window over the whole run). The figures
         to show are :meth:`summary`'s (:func:`neurospike.arc.figures`), built from these.
     disturbance, noise : PiecewiseLinear or None
     disturbance_matrix : ndarray or None

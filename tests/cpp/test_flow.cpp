@@ -318,3 +318,59 @@ TEST(Flow, EveryMethodOfTheTableMakesItsFlow) {
     EXPECT_EQ(make_flow(s, info.method)->method(), info.method);
   }
 }
+
+TEST(Flow, ComponentBoundsCoverEveryStateComponent) {
+  // The turning-point search skips a state whose bound from component_bounds is at most the
+  // maximum already known; a bound below a value state_component returns would lose that
+  // maximum. Random 12-state plants with an unstable mode (the modal bound's growth
+  // e^{Re lambda t}), on the Taylor flow's general path and on the modal flow.
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int checked = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Index n = 12;
+    System s;
+    s.A.resize(n, n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j < n; ++j) s.A(i, j) = g(rng) / std::sqrt(12.0);
+    s.A.diagonal().array() += trial % 2 ? 0.8 : -1.2;
+    s.B = Eigen::MatrixXd::Ones(n, 1);
+    s.C = Eigen::MatrixXd::Ones(1, n);
+    NeuronPair p;
+    p.alpha[0] = p.alpha[1] = 0.2;
+    p.mu[0] = p.mu[1] = 0.5;
+    p.delta[0] = p.delta[1] = 1e9;
+    s.pairs.push_back(p);
+    for (FlowMethod m : {FlowMethod::Taylor, FlowMethod::Modal}) {
+      const auto f = make_flow(s, m);
+      std::vector<double> z(static_cast<std::size_t>(f->dim()), 0.0);
+      for (Eigen::Index i = 0; i < n; ++i) z[static_cast<std::size_t>(i)] = g(rng);
+      const double h = f->max_step();
+      f->expand_outputs(z.data(), h, false);
+      f->expand_potentials(f->signs());
+      ASSERT_TRUE(f->refine());
+      for (double tau_hi : {0.3, 1.0}) {
+        std::vector<double> bound(static_cast<std::size_t>(n)), curvature(static_cast<std::size_t>(n));
+        ASSERT_TRUE(f->component_bounds(tau_hi, bound.data(), curvature.data())) << static_cast<int>(m);
+        std::vector<double> last_dx(static_cast<std::size_t>(n));
+        for (int k = 0; k <= 64; ++k) {
+          const double tau = tau_hi * k / 64.0;
+          for (Eigen::Index i = 0; i < n; ++i) {
+            const std::size_t ii = static_cast<std::size_t>(i);
+            double x = 0.0, dx = 0.0;
+            ASSERT_TRUE(f->state_component(tau, i, x, dx));
+            ASSERT_LE(std::abs(x), bound[ii]) << trial << " " << tau << " " << i;
+            // x' changes by at most sup |x''| times the time between two points
+            if (k > 0) {
+              ASSERT_LE(std::abs(dx - last_dx[ii]), curvature[ii] * h * tau_hi / 64.0 * (1 + 1e-9) + 1e-13)
+                  << trial << " " << tau << " " << i;
+            }
+            last_dx[ii] = dx;
+            ++checked;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(checked, 20 * 2 * 2 * 65 * 12);
+}

@@ -42,6 +42,32 @@ long double bisect(F f, long double lo, long double hi) {
   return 0.5L * (lo + hi);
 }
 
+// A 2-state plant whose pair watches state `watched` and never fires (threshold 1e300), kicking
+// state 1 if it did: its arc is the free flow of A.
+System never_spiking(const Eigen::Matrix2d& A, int watched) {
+  System s;
+  s.A = A;
+  s.B = Eigen::MatrixXd::Zero(2, 1);
+  s.B(1, 0) = 1.0;
+  s.C = Eigen::MatrixXd::Zero(1, 2);
+  s.C(0, watched) = 1.0;
+  NeuronPair p;
+  p.delta[0] = p.delta[1] = 1e300;
+  s.pairs.push_back(p);
+  return s;
+}
+
+// The metrics of a run of s from x0 to t_final on flow method m, its window from `window`.
+Metrics free_run(const System& s, const Eigen::VectorXd& x0, double t_final, double window, FlowMethod m,
+                 long long& steps) {
+  Options o = opts(t_final);
+  o.flow = m;
+  Simulator sim(s, x0, Eigen::MatrixXd::Zero(1, 2), o, window);
+  EXPECT_EQ(sim.advance_to(t_final), Termination::TFinal);
+  steps = sim.steps();
+  return sim.metrics();
+}
+
 }  // namespace
 
 TEST(Simulator, PaperFirstSpikeMatchesClosedForm) {
@@ -180,27 +206,18 @@ TEST(Simulator, WindowMaximumIsTheSupOfTheArcBetweenSteps) {
   // A damped oscillator that never spikes: x(t) = 2 e^{-t/5} (cos t, -sin t). Over t >= 1 the
   // largest |x_i| is |x_2| at its turning point t* = atan 5, 2 e^{-t*/5} 5 / sqrt(26), inside a
   // step: step ends alone miss it.
-  System s;
-  s.A.resize(2, 2);
-  s.A << -0.2, 1.0, -1.0, -0.2;
-  s.B = Eigen::MatrixXd::Zero(2, 1);
-  s.B(1, 0) = 1.0;
-  s.C = Eigen::MatrixXd::Zero(1, 2);
-  s.C(0, 0) = 1.0;
-  NeuronPair p;
-  p.delta[0] = p.delta[1] = 1e300;
-  s.pairs.push_back(p);
+  Eigen::Matrix2d A;
+  A << -0.2, 1.0, -1.0, -0.2;
+  const System s = never_spiking(A, 0);
   Eigen::VectorXd x0(2);
   x0 << 2.0, 0.0;
   for (FlowMethod m : {FlowMethod::Taylor, FlowMethod::Modal}) {
-    Options o = opts(20.0);
-    o.flow = m;
-    Simulator sim(s, x0, Eigen::MatrixXd::Zero(1, 2), o, 1.0);
-    ASSERT_EQ(sim.advance_to(20.0), Termination::TFinal);
+    long long steps = 0;
+    const Metrics mt = free_run(s, x0, 20.0, 1.0, m, steps);
     const long double ts = std::atan(5.0L);
     const double sup = static_cast<double>(2.0L * std::exp(-ts / 5) * 5.0L / std::sqrt(26.0L));
-    EXPECT_NEAR(sim.metrics().max_abs_x_window, sup, 4e-15) << static_cast<int>(m);
-    EXPECT_GT(sim.steps(), 10);
+    EXPECT_NEAR(mt.max_abs_x_window, sup, 4e-15) << static_cast<int>(m);
+    EXPECT_GT(steps, 10);
   }
   // A window that starts inside a step counts the state at its start: past t* = 1.37, |x_2| falls
   // from t = 1.5 to its next turning point (t* + pi, about 0.8), so the sup is |x_2(1.5)|.
@@ -208,6 +225,23 @@ TEST(Simulator, WindowMaximumIsTheSupOfTheArcBetweenSteps) {
   ASSERT_EQ(late.advance_to(20.0), Termination::TFinal);
   const double at = static_cast<double>(2.0L * std::exp(-1.5L / 5) * std::abs(std::sin(1.5L)));
   EXPECT_NEAR(late.metrics().max_abs_x_window, at, 4e-15);
+}
+
+TEST(Simulator, WholeRunMaximumIsTheSupOfTheArcBeforeTheWindow) {
+  // x1' = -x1, x2' = 10 x1 - 2 x2 from (1, 0): x2 = 10 (e^{-t} - e^{-2t}) rises to 2.5 at
+  // t = ln 2, inside a step, and decays; the window from t = 5 sees none of it.
+  Eigen::Matrix2d A;
+  A << -1.0, 0.0, 10.0, -2.0;
+  const System s = never_spiking(A, 1);
+  Eigen::VectorXd x0(2);
+  x0 << 1.0, 0.0;
+  const double at5 = static_cast<double>(10.0L * (std::exp(-5.0L) - std::exp(-10.0L)));
+  for (FlowMethod m : {FlowMethod::Taylor, FlowMethod::Modal}) {
+    long long steps = 0;
+    const Metrics mt = free_run(s, x0, 8.0, 5.0, m, steps);
+    EXPECT_NEAR(mt.max_abs_x, 2.5, 4e-15) << static_cast<int>(m);
+    EXPECT_NEAR(mt.max_abs_x_window, at5, 4e-15) << static_cast<int>(m);
+  }
 }
 
 TEST(Simulator, InitialPotentialsAtThresholdFireAtZeroInPairOrder) {

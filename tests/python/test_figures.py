@@ -4,6 +4,7 @@ and the ultimate bound is the sup of the exact arc over the window."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -92,3 +93,26 @@ def test_ultimate_bound_is_the_sup_of_the_exact_arc():
     assert sides < ub * (1 - 1e-3)
     # a window of the caller's own, computed from the record, is the same figure
     assert arc.ultimate_bound(res, (10.0, 20.0)).max() == pytest.approx(ub, rel=1e-13)
+
+
+def test_max_state_is_the_engines_sup_over_the_whole_run():
+    # x1' = -x1, x2' = 10 x1 - 2 x2 from (1, 0), too weak to spike: x2 = 10 (e^-t - e^-2t)
+    # peaks at 2.5 at t = ln 2, inside a step and before the window [5, 8].
+    plant = ns.Plant([[-1.0, 0.0], [10.0, -2.0]], [[0.0], [1.0]], [[0.0, 1.0]])
+    pair = ns.NeuronPair(alpha=0.3, mu=0.5, delta=100.0)
+    res = ns.simulate(plant, pair, 8.0, [1.0, 0.0], window_start=5.0)
+    bare = ns.simulate(plant, pair, 8.0, [1.0, 0.0], window_start=5.0, record_events=False)
+    assert len(res.spikes) == 0
+    for r in (res, bare):
+        assert r.metrics["max_abs_x"] == pytest.approx(2.5, abs=4e-15)
+        assert r.summary()["max_state"] == r.metrics["max_abs_x"]
+        assert ns.theory.empirical(r).max_state == r.metrics["max_abs_x"]
+    # the engine's window is its own: the whole run's figure does not leak into it
+    assert res.metrics["max_abs_x_window"] < 0.1
+    # a run whose metrics predate max_abs_x (a file saved before it was kept) falls back to the
+    # sampler over the event log, which finds the same turning point
+    from neurospike.engine import metrics_from_state
+
+    old = metrics_from_state(tuple(res.metrics.__getstate__())[:7])
+    assert math.isnan(old["max_abs_x"])
+    assert arc.figures(dataclasses.replace(res, metrics=old)).max_state == pytest.approx(2.5, abs=1e-13)

@@ -51,14 +51,16 @@ class FlowMaxima {
   explicit FlowMaxima(const System& system);
   // Over tau in (tau_lo, tau_hi) of the current expansion of a step of length h that started
   // at time t0, where the states are x_lo and x_hi (the state at the start, an event or the
-  // window's start): the largest |x_i| at interior turning points, or 0.
+  // window's start): the largest |x_i| at interior turning points above `known` (the maximum
+  // the caller already has: states whose bound on the arc does not exceed it are not
+  // searched), or 0.
   double interior(const Flow& flow, double t0, double h, double tau_lo, const double* x_lo, double tau_hi,
-                  const double* x_hi);
+                  const double* x_hi, double known);
 
  private:
   const System* sys_;
   Eigen::Index n_;
-  Eigen::VectorXd z_, d_lo_, d_hi_, v_, slope_, x_last_;
+  Eigen::VectorXd z_, d_lo_, d_hi_, v_, slope_, x_last_, bound_, curvature_;
   double t_last_ = -1.0;  // d_hi_ is x' at (t_last_, x_last_): the next step's start, unless it jumped
   void rate(const double* x, double t, Eigen::VectorXd& d);  // x' at time t
   double rate_i(const double* x, double t, Eigen::Index i);  // its component i

@@ -76,6 +76,7 @@ struct Metrics {
   double max_abs_x_window = 0.0;  // sup |x_i| of the arc over t >= window_start (FlowMaxima)
   double max_abs_y_window = 0.0;
   double window_start = 0.0;
+  double max_abs_x = 0.0;  // sup |x_i| of the arc over the whole run, by the same rule
 };
 
 class Simulator {
@@ -176,7 +177,7 @@ class Simulator {
   void update_next_break();
   bool check_state();  // false (and termination set) if bound exceeded or not finite
   void note_state_for_metrics();
-  void note_flow_maxima(double t0, double h, double tau_end);  // inside a step, for the window
+  void note_flow_maxima(double t0, double h, double tau_end);  // inside a step: the maxima of |x|
 };
 
 }  // namespace neurospike

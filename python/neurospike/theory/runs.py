@@ -263,7 +263,7 @@ def empirical(result: Any, *, steady_from: Optional[float] = None) -> Empirical:
         The figures of :func:`neurospike.arc.figures` over ``[steady_from, t_end]`` (the record
         ``summary()``, the CLI and a sweep's table share: one value per name, NaN for "no
         data"). A run without an event log (``record_events=False``) has only the engine's
-        window; its ``max_state`` and ``first_spike`` are NaN.  ``exact`` is True where
+        window and the whole run's ``max_state``; its ``first_spike`` is NaN.  ``exact`` is True where
         ``|x|`` is monotone on every flow (a scalar plant without disturbance).
     """
     t0 = None if steady_from is None else finite_real(steady_from, "steady_from")
