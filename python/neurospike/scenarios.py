@@ -6,6 +6,7 @@ TOML format (every key except ``[plant]`` and ``[[pairs]]`` is optional)::
     t_final = 20.0                  # default 20
     max_jumps = 10000000
     state_bound = 1e6               # default: unbounded
+    flow = "auto"                   # or "taylor", "modal", "block" (ns.simulate's flow)
     initial_state = [20.0]          # default: zeros; length = number of states
     initial_potentials = [[0.0, 0.0]]   # (pairs, 2), default zeros
 
@@ -82,6 +83,7 @@ class Scenario:
     steady_state_start: float | None = None
     steady_state_end: float | None = None
     description: str = ""
+    flow: str = "auto"  # ns.simulate's flow: "auto", "taylor", "modal" or "block"
 
     @property
     def steady_state(self) -> tuple[float, float]:
@@ -106,6 +108,8 @@ class Scenario:
             kw["disturbance_matrix"] = self.disturbance_matrix
         if self.noise is not None:
             kw["noise"] = self.noise
+        if self.flow != "auto":
+            kw["flow"] = self.flow
         return kw
 
     def x0(self) -> np.ndarray:
@@ -181,9 +185,10 @@ _SIGNAL_KEYS = {"times", "values", "after", "random"}
 _RANDOM_KEYS = {"step", "amplitude", "seed", "t_final", "channels"}
 _OUTPUT_KEYS = {"samples_per_flow", "steady_state_start", "steady_state_end"}
 _TOP_KEYS = {
-    "name", "description", "t_final", "max_jumps", "state_bound", "initial_state", "initial_potentials",
+    "name", "description", "t_final", "max_jumps", "state_bound", "flow", "initial_state", "initial_potentials",
     "plant", "pairs", "disturbance", "noise", "output",
 }
+FLOWS = ("auto", "taylor", "modal", "block")  # ns.simulate's flow methods
 
 
 def _plant_from_table(t: Mapping) -> tuple[Plant, np.ndarray | None]:
@@ -333,6 +338,9 @@ def scenario_from_dict(d: Mapping, *, name: str = "scenario") -> Scenario:
         raise _err("t_final", "must be finite")
     max_jumps = int(_number(d.get("max_jumps", 10**7), "max_jumps", integer=True, nonneg=True))
     state_bound = _number(d.get("state_bound", math.inf), "state_bound", positive=True)
+    flow = d.get("flow", "auto")
+    if flow not in FLOWS:
+        raise _err("flow", f"must be one of {', '.join(repr(f) for f in FLOWS)}, got {flow!r}")
 
     x0 = None
     if "initial_state" in d:
@@ -363,7 +371,7 @@ def scenario_from_dict(d: Mapping, *, name: str = "scenario") -> Scenario:
     sc = Scenario(
         name=nm, plant=plant, pairs=pairs, t_final=t_final, initial_state=x0, initial_potentials=xi0,
         max_jumps=max_jumps, state_bound=state_bound, disturbance=v, disturbance_matrix=E, noise=w,
-        samples_per_flow=spf, steady_state_start=ss0, steady_state_end=ss1, description=desc,
+        samples_per_flow=spf, steady_state_start=ss0, steady_state_end=ss1, description=desc, flow=flow,
     )
     t0, t1 = sc.steady_state
     if not t0 < t1:

@@ -244,6 +244,8 @@ BAD = {
     "syntax.toml": ("[plant\nA = 1\n", "invalid TOML"),
     "negative_delta.toml": ("[plant]\nA = 1\nB = 1\nC = 1\n[[pairs]]\nalpha = 0.5\nmu = 0.5\ndelta = -0.1\n",
                             "pairs[0].delta: must be > 0"),
+    "unknown_flow.toml": ("flow = \"rk4\"\n[plant]\nA = 1\nB = 1\nC = 1\n[[pairs]]\nalpha = 0.5\nmu = 0.5\ndelta = 0.1\n",
+                          "flow: must be one of 'auto', 'taylor', 'modal', 'block', got 'rk4'"),
     "string_value.toml": ("t_final = \"long\"\n[plant]\nA = 1\nB = 1\nC = 1\n[[pairs]]\nalpha = 0.5\nmu = 0.5\n"
                           "delta = 0.1\n", "t_final: expected a number"),
 }
@@ -263,6 +265,50 @@ def test_bad_scenarios_give_one_line_errors(tmp_path, capsys, fname):
     assert msg.startswith("neurospike run: error: ")
     assert str(path) in msg and needle in msg, msg
     assert not (tmp_path / "x.rrd").exists()
+
+
+DOUBLE_INTEGRATOR = """
+name = "double integrator"
+t_final = 5.0
+initial_state = [1.0, 0.0]
+{flow}
+[plant]
+A = [[0.0, 1.0], [0.0, 0.0]]    # a Jordan block: the modal flow cannot be exact on it
+B = [[0.0], [1.0]]
+C = [[1.0, 1.0]]
+
+[[pairs]]
+alpha = 0.1
+mu = 0.5
+delta = 0.05
+"""
+
+
+def test_flow_method_from_the_scenario_or_the_command_line(tmp_path, capsys):
+    path = tmp_path / "di.toml"
+    path.write_text(DOUBLE_INTEGRATOR.format(flow='flow = "block"'))
+    sc = load_scenario(path)
+    assert sc.flow == "block"
+    ref = {f: ns.simulate(sc.plant, list(sc.pairs), 5.0, [1.0, 0.0], flow=f) for f in ("block", "taylor")}
+    for args, taken in (([], "block"), (["--flow", "taylor"], "taylor")):
+        rc, out, err = run_cli(["run", str(path), "--json", "-o", str(tmp_path / "di.rrd")] + args, capsys)
+        assert rc == 0, err
+        s = json.loads(out)
+        assert s["flow"] == taken  # the method the run took is part of what it reports
+        assert s["spikes"] == len(ref[taken].spikes) > 10
+    # the table says it too
+    rc, out, err = run_cli(["run", str(path), "-o", str(tmp_path / "di.rrd")], capsys)
+    assert rc == 0 and "flow method" in out and "block" in out
+
+
+def test_a_refused_flow_is_bad_input_before_any_file(tmp_path, capsys):
+    path = tmp_path / "di.toml"
+    path.write_text(DOUBLE_INTEGRATOR.format(flow=""))
+    rrd = tmp_path / "di.rrd"
+    rc, out, err = run_cli(["run", str(path), "--flow", "modal", "-o", str(rrd)], capsys)
+    msg = one_line_error(rc, err)
+    assert "flow='modal' refuses this plant (defective)" in msg, msg
+    assert not rrd.exists()
 
 
 def test_missing_file(tmp_path, capsys):

@@ -23,7 +23,8 @@ from ..arc import figures, ultimate_bound
 from ..errors import CliError, InvalidInputError
 from ..progress import progress_bar
 from ..result import SimulationResult
-from ..scenarios import Scenario, builtin_scenarios, load_scenario
+from ..scenarios import FLOWS, Scenario, builtin_scenarios, load_scenario
+from ..simulation import simulate
 from ..storage import save
 from ..theory.bound import signal_bound
 from ..viz import log_to_rerun, plot_run
@@ -56,6 +57,7 @@ def summarize(result: SimulationResult, window: tuple[float, float]) -> dict[str
         "ultimate_bound_per_state": [float(v) for v in ub],
         "spikes_per_pair": [int(np.sum(np.asarray(sp.pair) == k)) for k in range(len(result.pairs))],
         "regime_detail": result.regime.reason,
+        "flow": result.flow,
         "final_state": [float(v) for v in np.asarray(result.final_state, float).reshape(-1)],
     })
     return out
@@ -90,13 +92,15 @@ def _print_summary(console: Console, name: str, summary: dict, extra_rows: Seque
     per = ", ".join(f"{a:.4g}/{b:.4g}" for a, b in summary["spike_rate_per_neuron"])
     tab.add_row(f"spike rate, t ∈ [{t0:g}, {t1:g}]",
                 _fmt_num(summary["spike_rate"], " /s") + (f"  (neuron 1/2 per pair: {per})" if per else ""))
+    if summary.get("flow"):
+        tab.add_row("flow method", summary["flow"])
     for k, v in extra_rows:
         tab.add_row(k, v)
     console.print(tab)
 
 
 def _load(spec: str, *, t_final: float | None = None, max_jumps: int | None = None,
-          samples_per_flow: int | None = None) -> Scenario:
+          samples_per_flow: int | None = None, flow: str | None = None) -> Scenario:
     sc = load_scenario(spec)
     changes: dict[str, Any] = {}
     if t_final is not None:
@@ -109,6 +113,8 @@ def _load(spec: str, *, t_final: float | None = None, max_jumps: int | None = No
         changes["max_jumps"] = int(max_jumps)
     if samples_per_flow is not None:
         changes["samples_per_flow"] = int(samples_per_flow)
+    if flow is not None:
+        changes["flow"] = flow
     return sc.replace(**changes) if changes else sc
 
 
@@ -156,7 +162,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     ``STATE_BOUND``, ``NON_FINITE``), 130 Ctrl-C stopped it (every file written up to the stop)."""
     out_console = Console(highlight=False, soft_wrap=False)
     err_console = Console(stderr=True)
-    sc = _load(args.scenario, t_final=args.t_final, max_jumps=args.max_jumps, samples_per_flow=args.samples_per_flow)
+    sc = _load(args.scenario, t_final=args.t_final, max_jumps=args.max_jumps, samples_per_flow=args.samples_per_flow,
+               flow=args.flow)
     viewer = args.spawn or args.connect is not None or args.serve
     out = args.out
     if out is None and not viewer:
@@ -165,6 +172,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _check_writable(args.plot, "--plot")
     if args.save is not None:
         _check_writable(args.save, "--save")
+    if sc.flow != "auto":
+        # A method that refuses the plant says so before a recording is opened: a run to the
+        # first instant builds the same flow (its decomposition is kept for the run).
+        simulate(sc.plant, list(sc.pairs), 1e-9 * sc.t_final, sc.x0(), **{**sc.simulate_kwargs(), "record_events": False})
     layout = blueprint_layout(sc.plant, sc.pairs, t_final=sc.t_final, zoom=sc.steady_state, timeline=args.timeline,
                               signals=sc.disturbance is not None or sc.noise is not None)
     rec, notes = open_recording(sc.name, out=out, spawn=args.spawn, connect=args.connect, serve=args.serve,
@@ -450,6 +461,9 @@ def add_run_parsers(sub: Any) -> None:
                         "of it only the jump sides are logged, at the budget logging stops")
     r.add_argument("--t-final", type=pos_float, metavar="T", help="override the final time")
     r.add_argument("--max-jumps", type=nonneg_int, metavar="N", help="override the maximum number of jumps")
+    r.add_argument("--flow", choices=FLOWS, help="how flows between events are computed (default from the scenario, "
+                                                 "'auto'); every method is exact, and one that cannot be on this plant "
+                                                 "is refused with the reason")
     r.add_argument("--no-stop-diverged", action="store_true",
                    help="run on a run whose state provably outgrows what its kicks can pull back (by default it "
                         "stops there with DIVERGED: see ns.simulate's stop_diverged)")
