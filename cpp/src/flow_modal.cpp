@@ -450,7 +450,8 @@ bool ModalFlow::component_bounds(double tau_hi, double* bound, double* curvature
   for (Eigen::Index j = 0; j < nm_; ++j) {
     const std::size_t jj = static_cast<std::size_t>(j);
     const Mode& md = mb_->modes[jj];
-    const double a = std::abs(hom_[jj]) * std::max(1.0, std::exp(lam_[jj].real() * t));
+    const double re = lam_[jj].real();
+    const double a = std::abs(hom_[jj]) * (re > 0.0 ? std::exp(re * t) : 1.0);
     amp_[md.col] = a;
     amp2_[md.col] = a * rho1_[jj] * rho1_[jj];
     if (md.pair) {
@@ -461,7 +462,7 @@ bool ModalFlow::component_bounds(double tau_hi, double* bound, double* curvature
   // The rounding of state_component's sum and of e^{lambda t}: a few ulps per term.
   const double margin = 1.0 + 8.0 * static_cast<double>(n_ + 2) * kEps;
   Eigen::Map<Eigen::VectorXd>(bound, n_).noalias() = margin * (absV_ * amp_);
-  Eigen::Map<Eigen::VectorXd>(curvature, n_).noalias() = margin * (absV_ * amp2_);
+  if (curvature != nullptr) Eigen::Map<Eigen::VectorXd>(curvature, n_).noalias() = margin * (absV_ * amp2_);
   return true;
 }
 

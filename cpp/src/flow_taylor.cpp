@@ -523,13 +523,13 @@ bool TaylorFlow::component_bounds(double tau_hi, double* bound, double* curvatur
   const double margin = 1.0 + 4.0 * (order_ + 2) * kEps;
   const double per_t2 = 1.0 / (h_ * h_);
   for (Eigen::Index i = 0; i < n_; ++i) {
-    double b = 0.0, c = 0.0;
-    for (int m = order_; m >= 0; --m) {
-      b = b * tau_hi + std::abs(coeff(m)[i]);
-      if (m >= 2) c = c * tau_hi + m * (m - 1.0) * std::abs(coeff(m)[i]);
-    }
     const double s = (scaled_ ? sc_[static_cast<std::size_t>(i)] : 1.0) * margin;
+    double b = 0.0;
+    for (int m = order_; m >= 0; --m) b = b * tau_hi + std::abs(coeff(m)[i]);
     bound[i] = b * s;
+    if (curvature == nullptr) continue;
+    double c = 0.0;
+    for (int m = order_; m >= 2; --m) c = c * tau_hi + m * (m - 1.0) * std::abs(coeff(m)[i]);
     curvature[i] = c * s * per_t2;
   }
   return true;

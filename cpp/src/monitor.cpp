@@ -77,6 +77,19 @@ double FlowMaxima::rate_i(const double* x, double t, Eigen::Index i) {
 double FlowMaxima::interior(const Flow& flow, double t0, double h, double tau_lo, const double* x_lo,
                             double tau_hi, const double* x_hi, double known) {
   const double t_lo = t0 + h * tau_lo, t_hi = t0 + h * tau_hi;
+  // A state whose every value on the arc is at most what is known cannot change the maximum:
+  // most of them, where one state dominates (the flexible beam of tools/plants.py: 70% of a
+  // run went into these searches), and after the transient every state, so that the step
+  // needs not even the rates at its ends.
+  if (bound_.size() != n_) {
+    bound_.resize(n_);
+    curvature_.resize(n_);
+  }
+  const bool bounds = flow.component_bounds(tau_hi, bound_.data(), nullptr);
+  if (bounds && bound_.maxCoeff() <= known) {
+    t_last_ = -1.0;  // d_hi_ is not this step's end
+    return 0.0;
+  }
   // The end of the last step is this one's start unless a jump moved the state in between.
   if (t_lo == t_last_ && std::equal(x_lo, x_lo + n_, x_last_.data()))
     d_lo_.swap(d_hi_);
@@ -86,23 +99,18 @@ double FlowMaxima::interior(const Flow& flow, double t0, double h, double tau_lo
   std::copy(x_hi, x_hi + n_, x_last_.data());
   t_last_ = t_hi;
   double best = 0.0;
-  // 0: not formed yet; 1: bound_ holds the flow's bounds; -1: the flow gives none.
-  int bounds = 0;
+  bool curved = false;  // curvature_ formed for this step
   for (Eigen::Index i = 0; i < n_; ++i) {
     if (!((d_lo_[i] > 0 && d_hi_[i] < 0) || (d_lo_[i] < 0 && d_hi_[i] > 0))) continue;
-    // A state whose every value on the arc is at most what is known cannot change the maximum:
-    // most of them, where one state dominates (the flexible beam of tools/plants.py: 70% of a
-    // run went into these searches). The flow's bound, or the excursion from either end,
+    // The same per state: the flow's bound, or the excursion from either end,
     // |x(e)| + |x'(e)| dt + sup|x''| dt^2 / 2, tighter on short arcs; the allowance covers the
     // rounding of the values and rates it starts from.
-    if (bounds == 0) {
-      if (bound_.size() != n_) {
-        bound_.resize(n_);
-        curvature_.resize(n_);
-      }
-      bounds = flow.component_bounds(tau_hi, bound_.data(), curvature_.data()) ? 1 : -1;
+    if (bounds && bound_[i] <= std::max(known, best)) continue;
+    if (bounds && !curved) {
+      flow.component_bounds(tau_hi, bound_.data(), curvature_.data());
+      curved = true;
     }
-    if (bounds == 1) {
+    if (bounds) {
       const double dt = h * (tau_hi - tau_lo), bend = 0.5 * curvature_[i] * dt * dt;
       const double from_lo = std::abs(x_lo[i]) + std::abs(d_lo_[i]) * dt + bend;
       const double from_hi = std::abs(x_hi[i]) + std::abs(d_hi_[i]) * dt + bend;

@@ -154,9 +154,9 @@ class Flow {
   }
   // Where state_component forms x_i: bounds over tau in [0, tau_hi] of |x_i| (`bound`, at
   // least every value state_component returns there, rounding included) and of |x_i''| in
-  // time (`curvature`), n values each, so that the turning point search can skip a state that
-  // cannot raise the maximum already known. O(n^2) or less for all states at once. False
-  // where the method gives none.
+  // time (`curvature`, when not null), n values each, so that the turning point search can
+  // skip a state that cannot raise the maximum already known. O(n^2) or less for all states at
+  // once. False where the method gives none.
   virtual bool component_bounds(double /*tau_hi*/, double* /*bound*/, double* /*curvature*/) const { return false; }
 
   // Propagate z over dt >= 0 with the pattern held fixed (no event search): sampling.
