@@ -541,8 +541,13 @@ NS_INLINE bool Simulator::commit_step(const Step& st, bool event, double tau) {
     advance_time(h * tau);
   }
   // A step shortened for a zero at its start says nothing of the steps the flow allows next.
-  if (!(st.short_step && !event))
-    h_hint_ = event ? std::max({4.0 * h * tau, 0.5 * h, 1e-3 * flow_->max_step()}) : 2.0 * h;
+  // Without a slow rate (every mode fast, no leak) the flow allows any step: the floor is then
+  // none, or every step would run to t_final past events 1e-4 s apart, its search carrying
+  // every mode as an exponential (the motor of tools/plants.py: 6x the Taylor path's time).
+  if (!(st.short_step && !event)) {
+    const double floor = std::isfinite(flow_->max_step()) ? 1e-3 * flow_->max_step() : 0.0;
+    h_hint_ = event ? std::max({4.0 * h * tau, 0.5 * h, floor}) : 2.0 * h;
+  }
   if (event) {
     for (std::size_t fi = 0; fi < cand_.size(); ++fi)
       if (cand_[fi] <= tau + tol) must_fire_[fi] = 1;
