@@ -162,8 +162,8 @@ class Metrics:
     
     Also reads as a mapping of its field names (`metrics["spikes"]`, `keys()`, `dict(metrics)`).
     max_abs_x_window is the sup of |x_i| of the arc over t >= window_start: jump sides, step ends
-    and each state's turning points inside the steps; max_abs_y_window is taken at jump sides and
-    step ends only.
+    and each state's turning points inside the steps; max_abs_x is the same sup over the whole run;
+    max_abs_y_window is taken at jump sides and step ends only.
     """
     def __contains__(self, name: str) -> bool:
         """
@@ -173,7 +173,7 @@ class Metrics:
         """
         The field `name`; KeyError for another name.
         """
-    def __getstate__(self) -> tuple[int, float, float, float, float, float, float]:
+    def __getstate__(self) -> tuple[int, float, float, float, float, float, float, float]:
         ...
     def __iter__(self) -> collections.abc.Iterator:
         """
@@ -203,6 +203,11 @@ class Metrics:
     def last_spike_time(self) -> float:
         """
         Time of the last spike (NaN before the first).
+        """
+    @property
+    def max_abs_x(self) -> float:
+        """
+        sup |x_i| of the arc over the whole run (turning points included; NaN for a run saved before it was kept).
         """
     @property
     def max_abs_x_window(self) -> float:
