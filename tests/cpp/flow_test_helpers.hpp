@@ -24,6 +24,17 @@ inline NeuronPair pair(double alpha, double mu, double delta, int output = 0, in
   return p;
 }
 
+// x' = A x watched through the sum of the states, kicked along the sum, by a pair that never
+// fires (threshold 1e9): a plant whose flow alone a closed-form test compares.
+inline System watched_sum(const Eigen::MatrixXd& A) {
+  System s;
+  s.A = A;
+  s.B = Eigen::MatrixXd::Ones(A.rows(), 1);
+  s.C = Eigen::MatrixXd::Ones(1, A.rows());
+  s.pairs = {pair(0.1, 0.5, 1e9)};
+  return s;
+}
+
 inline Options opts(double t_final, FlowMethod flow, long long max_jumps = std::numeric_limits<long long>::max()) {
   Options o;
   o.t_final = t_final;

@@ -184,11 +184,7 @@ TEST(BlockFlow, FastClusterClosedFormMatchesTheMatrixExponential) {
     A(4, 4) = -0.7;
     A(0, 4) = 0.3;
     A(4, 3) = 2.0;
-    System s;
-    s.A = A;
-    s.B = Eigen::MatrixXd::Ones(5, 1);
-    s.C = Eigen::MatrixXd::Ones(1, 5);
-    s.pairs = {pair(0.1, 0.5, 1e9)};
+    const System s = watched_sum(A);
     const auto f_owner = make_flow(s, FlowMethod::Block);
     Flow& f = *f_owner;
     ASSERT_TRUE(f.method() == FlowMethod::Block);
@@ -234,11 +230,7 @@ TEST(BlockFlow, ClosedFormMatchesTheMatrixExponential) {
   A(5, 5) = -0.7;
   A(0, 5) = 0.3;
   A(5, 3) = 2.0;
-  System s;
-  s.A = A;
-  s.B = Eigen::MatrixXd::Ones(6, 1);
-  s.C = Eigen::MatrixXd::Ones(1, 6);
-  s.pairs = {pair(0.1, 0.5, 1e9)};
+  const System s = watched_sum(A);
   const auto f_owner = make_flow(s, FlowMethod::Block);
   Flow& f = *f_owner;
   ASSERT_TRUE(f.method() == FlowMethod::Block);

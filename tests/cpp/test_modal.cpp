@@ -144,11 +144,7 @@ TEST(ModalFlow, ClosedFormMatchesTheMatrixExponential) {
   // A lightly damped pair, a real mode and a fast one: x(t) from the modes against expm.
   Eigen::MatrixXd A(4, 4);
   A << -0.1, 2.0, 0.0, 0.3, -2.0, -0.1, 0.0, 0.0, 0.0, 0.5, -0.7, 0.0, 0.0, 0.0, 0.0, -2e4;
-  System s;
-  s.A = A;
-  s.B = Eigen::MatrixXd::Ones(4, 1);
-  s.C = Eigen::MatrixXd::Ones(1, 4);
-  s.pairs = {pair(0.1, 0.5, 1e9)};
+  const System s = watched_sum(A);
   const auto f_owner = make_flow(s, FlowMethod::Modal);
   Flow& f = *f_owner;
   ASSERT_TRUE(f.method() == FlowMethod::Modal);
